@@ -1,0 +1,129 @@
+"""Contacts (paper section 3.1): which primitives touch, and the readings of crossings.
+
+Two primitives are in contact when their boxes overlap or lie within
+``TOL.contact_gap_vox`` of each other and the region between them holds
+filled voxels.  Shapes may overlap at corners and T-junctions; but when two
+primitives cross right through each other (a shelf and a divider forming a +),
+the model can be built either way, so two primitive graphs are made: one where
+the first runs through and the second is cut in two, one the other way round.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import replace
+
+import numpy as np
+
+from .constants import TOL
+from .records import ContactGraphs, Primitive, PrimitiveGraph, Primitives
+
+MAX_READINGS = 4
+
+
+def _boxes(items):
+    lo = np.array([p.lo for p in items], dtype=np.int64).reshape(-1, 3)
+    hi = np.array([p.hi for p in items], dtype=np.int64).reshape(-1, 3)
+    return lo, hi
+
+
+def contact_pairs(prims: Primitives, items=None, gap: int = TOL.contact_gap_vox):
+    """Sorted id pairs of primitives in contact.
+
+    The meeting region is the intersection of the two boxes, each widened by
+    ``gap``; it must exist and hold filled voxels.
+    """
+    items = list(prims.items if items is None else items)
+    if len(items) < 2:
+        return []
+    filled = np.asarray(prims.grid.filled)
+    shape = np.array(filled.shape)
+    lo, hi = _boxes(items)
+    pairs = []
+    for i, j in itertools.combinations(range(len(items)), 2):
+        rlo = np.maximum(np.maximum(lo[i], lo[j]) - gap, 0)
+        rhi = np.minimum(np.minimum(hi[i], hi[j]) + gap, shape)
+        if np.any(rhi <= rlo):
+            continue
+        if filled[tuple(slice(int(a), int(b)) for a, b in zip(rlo, rhi))].any():
+            a, b = items[i].id, items[j].id
+            pairs.append((min(a, b), max(a, b)))
+    return sorted(pairs)
+
+
+def crossing(a: Primitive, b: Primitive) -> tuple[int, int] | None:
+    """(axis along which a runs through b, axis along which b runs through a) or None.
+
+    a crosses b when both extend beyond their common box on both sides, a along
+    one of its long axes and b along one of its long axes.
+    """
+    lo = np.maximum(a.lo, b.lo)
+    hi = np.minimum(a.hi, b.hi)
+    if np.any(hi <= lo):
+        return None
+    def through(p):
+        axes = []
+        for ax in range(3):
+            if p.lo[ax] < lo[ax] and p.hi[ax] > hi[ax]:
+                axes.append(ax)
+        return axes
+    ta, tb = through(a), through(b)
+    for x in ta:
+        for y in tb:
+            if x != y:
+                return x, y
+    return None
+
+
+def split(p: Primitive, axis: int, lo: int, hi: int, next_id: int):
+    """Cut primitive p along axis around [lo, hi): two pieces (the cut region is left out)."""
+    first = replace(p, hi=tuple(lo if k == axis else v for k, v in enumerate(p.hi)))
+    second = replace(p, id=next_id, lo=tuple(hi if k == axis else v for k, v in enumerate(p.lo)))
+    return first, second
+
+
+def contacts(prims: Primitives) -> ContactGraphs:
+    items = [p for p in prims.items]
+    crosses = []
+    for a, b in itertools.combinations(items, 2):
+        c = crossing(a, b)
+        if c is not None and a.kind != "handle" and b.kind != "handle":
+            crosses.append((a, b, c))
+    readings = []
+    base = PrimitiveGraph(primitives=prims, contacts=tuple(contact_pairs(prims)), variant="")
+    if not crosses:
+        return ContactGraphs(graphs=(base,), crossings=())
+    # Two readings per orientation pair, applied to all crossings at once: the
+    # horizontal (or front-facing) pieces run through, or the others do.
+    policies = [("first", "runs through"), ("second", "runs through")]
+    for who, _ in policies[:MAX_READINGS]:
+        new_items = {p.id: p for p in items}
+        next_id = max(new_items) + 1
+        notes = []
+        for a, b, (ax_a, ax_b) in crosses:
+            keep, cut, ax = (a, b, ax_b) if _rank(a) >= _rank(b) else (b, a, ax_a)
+            if who == "second":
+                keep, cut = cut, keep
+                ax = ax_a if cut is a else ax_b
+            cut_now = new_items.get(cut.id)
+            if cut_now is None or crossing(keep, cut_now) is None:
+                continue
+            lo = max(keep.lo[ax], cut_now.lo[ax])
+            hi = min(keep.hi[ax], cut_now.hi[ax])
+            p1, p2 = split(cut_now, ax, lo, hi, next_id)
+            next_id += 1
+            new_items[p1.id] = p1
+            new_items[p2.id] = p2
+            notes.append(f"P{cut.id} cut by P{keep.id}")
+        its = tuple(sorted(new_items.values(), key=lambda p: p.id))
+        pr = replace(prims, items=its)
+        readings.append(PrimitiveGraph(primitives=pr, contacts=tuple(contact_pairs(pr)),
+                                       variant="; ".join(notes)))
+    return ContactGraphs(graphs=tuple(readings),
+                         crossings=tuple(sorted((min(a.id, b.id), max(a.id, b.id))
+                                                for a, b, _ in crosses)))
+
+
+def _rank(p: Primitive) -> int:
+    """Which piece runs through in the first reading: horizontal panels, then fronts."""
+    return {"h": 3, "disc": 3, "f": 2, "v": 1}.get(p.kind, 0)

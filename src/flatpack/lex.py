@@ -1,0 +1,324 @@
+"""Lexical analysis (paper section 3.1): voxels to primitives.
+
+The paper scans the voxels with a minimum shape per primitive type and expands
+it until the maximum shape or the empty-voxel limit, larger pieces first.  We do
+the same in three vectorised steps:
+
+1. Seeds.  Every filled voxel is classified by the lengths of the runs of
+   filled voxels through it along x, y and z: thin along one axis only is a
+   panel voxel (h, v or f by the thin axis), thin along two is a stick voxel
+   (leg or pole), thin along none is a junction (where panels meet) or a
+   block.  The connected pieces of each class are the seeds: one per panel,
+   leg or rail, found without any scanning order.
+2. Expansion.  Each seed's box grows one voxel layer at a time on each of its
+   six faces while the new layer is mostly filled (``LEX.layer_fill``) and the
+   box stays within its maximum shape, so panels run through the junctions to
+   their true ends.  Shapes may overlap at corners and T-junctions.
+3. Selection.  Boxes are taken largest first; a box that adds too few new
+   voxels is dropped, a pair of parallel faces of one hollow panel is merged.
+   Round pieces are recognised from their cross-section (cylinders, discs).
+   The remaining voxels become handles where they sit on a front, else noise.
+
+Everything is in voxels, relative to the model: the lexer never needs the scale.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+from scipy import ndimage
+
+from .constants import LEX
+from .records import Primitive, Primitives, VoxelGrid
+
+log = logging.getLogger(__name__)
+
+# voxel classes
+EMPTY, PANEL_X, PANEL_Y, PANEL_Z, STICK_X, STICK_Y, STICK_Z, JUNCTION = range(8)
+PANEL_KIND = {0: "v", 1: "f", 2: "h"}
+
+
+def run_lengths(filled: np.ndarray) -> list[np.ndarray]:
+    """For each axis, the length of the run of filled voxels through each voxel.
+
+    filled : (nx, ny, nz) bool with an empty margin
+    returns three (nx, ny, nz) int32 arrays (0 on empty voxels)
+    """
+    out = []
+    for axis in range(3):
+        f = np.moveaxis(filled, axis, -1)
+        n = f.shape[-1]
+        idx = np.arange(n, dtype=np.int32)
+        zero_pos = np.where(f, np.int32(-1), idx)
+        last_zero = np.maximum.accumulate(zero_pos, axis=-1)
+        zero_pos_r = np.where(f, np.int32(n), idx)[..., ::-1]
+        next_zero = np.minimum.accumulate(zero_pos_r, axis=-1)[..., ::-1]
+        run = (next_zero - last_zero - 1).astype(np.int32)
+        run[~f] = 0
+        out.append(np.moveaxis(run, -1, axis))
+    return out
+
+
+class Integral:
+    """Summed-volume table: filled voxels in any box in O(1), vectorised."""
+
+    def __init__(self, mask: np.ndarray):
+        s = np.zeros(tuple(d + 1 for d in mask.shape), dtype=np.int32)
+        s[1:, 1:, 1:] = mask.astype(np.int32).cumsum(0).cumsum(1).cumsum(2)
+        self.s = s
+        self.shape = np.array(mask.shape)
+
+    def count(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """lo, hi : (k, 3) int half-open boxes (clipped to the grid)."""
+        lo = np.clip(lo, 0, self.shape)
+        hi = np.clip(hi, 0, self.shape)
+        hi = np.maximum(hi, lo)
+        s = self.s
+        x0, y0, z0 = lo.T
+        x1, y1, z1 = hi.T
+        return (s[x1, y1, z1] - s[x0, y1, z1] - s[x1, y0, z1] - s[x1, y1, z0]
+                + s[x0, y0, z1] + s[x0, y1, z0] + s[x1, y0, z0] - s[x0, y0, z0])
+
+
+def classify_voxels(filled, runs, panel_max_vox: int, stick_max_vox: int) -> np.ndarray:
+    """Class of every voxel from its three run lengths (see module docstring)."""
+    r = np.stack(runs, axis=-1)  # (..., 3)
+    order = np.argsort(r, axis=-1, kind="stable")
+    rs = np.take_along_axis(r, order, axis=-1)
+    rmin, rmid, rmax = rs[..., 0], rs[..., 1], rs[..., 2]
+    cls = np.full(filled.shape, JUNCTION, dtype=np.uint8)
+    panel = (rmin <= panel_max_vox) & (rmid >= 3 * rmin) & (rmid > panel_max_vox)
+    stick = (~panel) & (rmid <= stick_max_vox) & (rmax >= 3 * rmid)
+    thin_axis = order[..., 0]
+    long_axis = order[..., 2]
+    cls[panel] = (PANEL_X + thin_axis[panel]).astype(np.uint8)
+    cls[stick] = (STICK_X + long_axis[stick]).astype(np.uint8)
+    cls[~filled] = EMPTY
+    return cls
+
+
+def _components(cls: np.ndarray, value: int, min_voxels: int):
+    """Bounding boxes (lo, hi) and voxel counts of the 6-connected pieces of a class."""
+    lab, n = ndimage.label(cls == value)
+    if n == 0:
+        return []
+    sizes = np.bincount(lab.ravel())[1:]
+    out = []
+    for i, sl in enumerate(ndimage.find_objects(lab)):
+        if sl is None or sizes[i] < min_voxels:
+            continue
+        lo = tuple(s.start for s in sl)
+        hi = tuple(s.stop for s in sl)
+        out.append((lo, hi, int(sizes[i])))
+    return out
+
+
+def grow_boxes(integral: Integral, lo: np.ndarray, hi: np.ndarray, thin_axis: np.ndarray,
+               thin_max: np.ndarray, layer_fill: float = LEX.layer_fill,
+               max_iter: int = 4096) -> tuple[np.ndarray, np.ndarray]:
+    """Expand boxes layer by layer while each new layer is at least ``layer_fill`` filled.
+
+    lo, hi : (k, 3) int; thin_axis : (k,) int (-1: none); thin_max : (k,) int, the
+    largest size allowed along the thin axis.  Returns the grown (lo, hi).
+    """
+    lo = lo.copy()
+    hi = hi.copy()
+    shape = integral.shape
+    k = len(lo)
+    rows = np.arange(k)
+    for _ in range(max_iter):
+        changed = False
+        for axis in range(3):
+            for side in (0, 1):
+                nlo, nhi = lo.copy(), hi.copy()
+                if side:
+                    nlo[:, axis] = hi[:, axis]
+                    nhi[:, axis] = hi[:, axis] + 1
+                    inside = nhi[:, axis] <= shape[axis]
+                else:
+                    nhi[:, axis] = lo[:, axis]
+                    nlo[:, axis] = lo[:, axis] - 1
+                    inside = nlo[:, axis] >= 0
+                size = nhi - nlo
+                area = size.prod(axis=1)
+                cnt = integral.count(nlo, nhi)
+                ok = inside & (cnt >= layer_fill * area) & (area > 0)
+                along = thin_axis == axis
+                thick = hi[rows, axis] - lo[rows, axis]
+                ok &= ~along | (thick < thin_max)
+                if ok.any():
+                    changed = True
+                    if side:
+                        hi[ok, axis] += 1
+                    else:
+                        lo[ok, axis] -= 1
+        if not changed:
+            break
+    return lo, hi
+
+
+def _box_overlap(alo, ahi, blo, bhi) -> int:
+    d = np.minimum(ahi, bhi) - np.maximum(alo, blo)
+    return int(np.prod(np.maximum(d, 0)))
+
+
+def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill) -> Primitives:
+    filled = np.asarray(grid.filled)
+    dims = np.array(filled.shape) - 2  # without the margin
+    big = int(dims.max())
+    panel_max = max(2, int(round(0.1 * big)))
+    stick_max = max(3, int(round(0.2 * big)))
+    runs = run_lengths(filled)
+    cls = classify_voxels(filled, runs, panel_max, stick_max)
+    integral = Integral(filled)
+    total = int(filled.sum())
+
+    # 1. seeds
+    seeds = []  # (lo, hi, class)
+    min_seed = max(LEX.min_voxels, int(0.00002 * total))
+    for value in (PANEL_X, PANEL_Y, PANEL_Z, STICK_X, STICK_Y, STICK_Z):
+        for lo, hi, n in _components(cls, value, min_seed):
+            seeds.append((lo, hi, value))
+    if not seeds:
+        return Primitives(grid=grid, items=(), handle_voxels=total, filled_voxels=total,
+                          notes=("no panel or stick found in the voxels",))
+    lo = np.array([s[0] for s in seeds], dtype=np.int64)
+    hi = np.array([s[1] for s in seeds], dtype=np.int64)
+    vals = np.array([s[2] for s in seeds])
+    thin_axis = np.where(vals <= PANEL_Z, vals - PANEL_X, -1)
+    thick0 = np.where(thin_axis >= 0, (hi - lo)[np.arange(len(lo)), np.maximum(thin_axis, 0)], 0)
+    thin_max = np.maximum(thick0 + 1, panel_max)
+
+    # 2. expansion
+    glo, ghi = grow_boxes(integral, lo, hi, thin_axis, thin_max, layer_fill)
+
+    # 3. selection, largest first
+    counts = integral.count(glo, ghi)
+    order = sorted(range(len(seeds)), key=lambda i: (-int(counts[i]), tuple(glo[i]), int(vals[i])))
+    claimed = np.zeros(filled.shape, dtype=bool)
+    chosen = []
+    for i in order:
+        sl = tuple(slice(int(a), int(b)) for a, b in zip(glo[i], ghi[i]))
+        box_filled = filled[sl]
+        new = int((box_filled & ~claimed[sl]).sum())
+        n_box = int(box_filled.sum())
+        if n_box < LEX.min_voxels or new < LEX.min_new_share * n_box:
+            continue
+        claimed[sl] |= box_filled
+        chosen.append((glo[i].copy(), ghi[i].copy(), int(vals[i]), n_box))
+
+    chosen = _merge_twins(chosen, filled, panel_max)
+    items = []
+    for pid, (blo, bhi, val, n_box) in enumerate(chosen, start=1):
+        items.append(_make_primitive(pid, blo, bhi, val, n_box, grid, dims))
+    covered = np.zeros(filled.shape, dtype=bool)
+    for p in items:
+        covered[tuple(slice(a, b) for a, b in zip(p.lo, p.hi))] = True
+    left = filled & ~covered
+    handles, noise = _leftovers(left, items)
+    items += [_make_handle(len(items) + 1 + j, h, grid) for j, h in enumerate(handles)]
+    handle_vox = int(left.sum())
+    notes = []
+    if noise:
+        notes.append(f"{noise} left-over voxels too small to be a part were dropped")
+    return Primitives(grid=grid, items=tuple(items), handle_voxels=handle_vox,
+                      filled_voxels=total, notes=tuple(notes))
+
+
+def _merge_twins(chosen, filled, panel_max):
+    """Merge two parallel panels that are the two faces of one hollow panel."""
+    out = list(chosen)
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(out)):
+            for j in range(i + 1, len(out)):
+                a, b = out[i], out[j]
+                if a[2] != b[2] or a[2] > PANEL_Z:
+                    continue
+                t = a[2] - PANEL_X
+                plane = [x for x in range(3) if x != t]
+                alo, ahi, blo, bhi = a[0], a[1], b[0], b[1]
+                ov = np.prod([max(0, min(ahi[x], bhi[x]) - max(alo[x], blo[x])) for x in plane])
+                area_a = np.prod([ahi[x] - alo[x] for x in plane])
+                area_b = np.prod([bhi[x] - blo[x] for x in plane])
+                if ov < 0.85 * max(area_a, area_b):
+                    continue
+                lo_t, hi_t = min(alo[t], blo[t]), max(ahi[t], bhi[t])
+                if hi_t - lo_t > panel_max:
+                    continue
+                nlo = np.minimum(alo, blo)
+                nhi = np.maximum(ahi, bhi)
+                sl = tuple(slice(int(p), int(q)) for p, q in zip(nlo, nhi))
+                out[i] = (nlo, nhi, a[2], int(filled[sl].sum()))
+                del out[j]
+                merged = True
+                break
+            if merged:
+                break
+    return out
+
+
+def _make_primitive(pid, lo, hi, val, n_box, grid: VoxelGrid, dims) -> Primitive:
+    """A primitive from a grown box; its kind follows the box, not the seed."""
+    size = hi - lo
+    vol = int(np.prod(size))
+    fill = n_box / max(1, vol)
+    sl = tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))
+    order = np.argsort(size, kind="stable")
+    a, b, c = (int(size[i]) for i in order)
+    surface_only = False
+    shape = "box"
+    if b >= 3 * a:  # a panel: thin along one axis
+        axis = int(order[0])
+        kind = PANEL_KIND[axis]
+        surface_only = bool(a <= 1)
+        if axis == 2 and _is_round(grid.filled[sl], axis):
+            kind, shape = "disc", "disc"
+    elif c >= 3 * b:  # a stick: long along one axis
+        axis = int(order[2])
+        kind = "leg" if axis == 2 else "pole"
+        if _is_round(grid.filled[sl], axis):
+            shape = "cylinder"
+    else:
+        axis = int(order[0])
+        kind = "block"
+    return Primitive(id=pid, kind=kind, lo=tuple(int(x) for x in lo), hi=tuple(int(x) for x in hi),
+                     voxels=int(n_box), shape=shape, axis=int(axis),
+                     surface_only=surface_only, fill=round(float(fill), 4))
+
+
+def _is_round(block: np.ndarray, axis: int) -> bool:
+    """A round cross-section: about pi/4 of the box filled, with empty corners."""
+    sec = np.asarray(block).any(axis=axis)
+    h, w = sec.shape
+    if h < 5 or w < 5:
+        return False
+    share = sec.mean()
+    c = max(1, min(h, w) // 7)
+    corners = [sec[:c, :c], sec[:c, -c:], sec[-c:, :c], sec[-c:, -c:]]
+    corner_fill = np.mean([x.mean() for x in corners])
+    return 0.68 <= share <= 0.86 and corner_fill < 0.25
+
+
+def _leftovers(left: np.ndarray, items):
+    """Left-over voxel pieces: those touching the front of a panel are handles."""
+    lab, n = ndimage.label(left, structure=np.ones((3, 3, 3)))
+    if n == 0:
+        return [], 0
+    sizes = np.bincount(lab.ravel())[1:]
+    handles, noise = [], 0
+    for i, sl in enumerate(ndimage.find_objects(lab)):
+        if sizes[i] < LEX.min_voxels:
+            noise += int(sizes[i])
+            continue
+        handles.append((tuple(s.start for s in sl), tuple(s.stop for s in sl), int(sizes[i])))
+    return handles, noise
+
+
+def _make_handle(pid, h, grid) -> Primitive:
+    lo, hi, n = h
+    vol = int(np.prod(np.array(hi) - np.array(lo)))
+    return Primitive(id=pid, kind="handle", lo=tuple(lo), hi=tuple(hi), voxels=n,
+                     shape="box", axis=1, fill=round(n / max(1, vol), 4))

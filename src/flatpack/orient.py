@@ -1,0 +1,450 @@
+"""Orientation and scale: from file coordinates to the kit frame.
+
+Kit frame (kit-format.md): millimetres, Z up, floor at z = 0, front towards -Y,
+X left to right seen from the front, centred on x = y = 0.
+
+Three decisions, each overridable and each recorded with its evidence:
+
+1. Alignment.  A model whose main directions are turned away from the axes is
+   rotated so that the normals of its large faces fall on the axes.
+2. Up and front.  The six signed axes are scored with cues that hold for real
+   furniture: the top of a piece is covered (a top panel or a tabletop), a
+   table stands on a few small feet, a cabinet is open (or has its doors) at the
+   front and not at the top or bottom, interior panels of storage furniture are
+   mostly shelves, and the proportions match real products of the type.
+3. Scale.  A file with a unit uses it.  Otherwise the size comes from the
+   k nearest real products of the type by proportions (kNN regression on
+   the example catalogue), snapped to a plain unit when one fits closely.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from . import catalog
+from .errors import UsageError
+from .records import MeshInput, PlacedMesh, frozen_array
+from .voxelize import surface_voxels
+
+log = logging.getLogger(__name__)
+
+UNIT_MM = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4}
+AXES = {"x": (0, 1), "y": (1, 1), "z": (2, 1), "-x": (0, -1), "-y": (1, -1), "-z": (2, -1)}
+_COARSE_RES = 72
+_ALIGN_TOL_DEG = 1.0
+# The usual up axis of a file format, as a prior of this weight: glTF is +Y by
+# its specification, OFF files of the shape benchmarks are +Y, STL/PLY/3MF come
+# from CAD and printing where +Z is up.  OBJ and DAE have no convention (both
+# are common), so the geometry alone decides for them.
+PRIOR_WEIGHT = 0.6
+FORMAT_UP = {"off": (1, 1), "gltf": (1, 1), "glb": (1, 1),
+             "stl": (2, 1), "ply": (2, 1), "3mf": (2, 1)}
+
+
+def axis_name(axis: int, sign: int) -> str:
+    return ("" if sign > 0 else "-") + "xyz"[axis]
+
+
+@dataclass(frozen=True)
+class OrientOptions:
+    up: str = "auto"
+    front: str = "auto"
+    units: str = "auto"
+    scale: float | None = None
+    height_mm: float | None = None
+    size_mm: tuple[float, float, float] | None = None  # W x D x H
+    furniture_type: str = "auto"  # "auto" | "cabinet" | "table"
+    align: bool = True
+
+
+# ---------------------------------------------------------------- alignment
+
+def principal_frame(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray | None:
+    """Rotation (3x3, rows = new axes in file coordinates) squaring the model, or None.
+
+    The dominant directions are those carrying the most face area within 4
+    degrees; a direction is trusted only when it carries at least 8% of the area.
+    """
+    tri = vertices[faces]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = np.linalg.norm(n, axis=1)
+    keep = area > area.max() * 1e-9
+    n, area = n[keep] / area[keep, None], area[keep]
+    total = area.sum()
+    if total <= 0:
+        return None
+    cos_tol = math.cos(math.radians(4.0))
+    order = np.argsort(-area)[:400]
+
+    def support(d):
+        return area[np.abs(n @ d) >= cos_tol].sum()
+
+    def refine(d):
+        dots = n @ d
+        sel = np.abs(dots) >= cos_tol
+        v = (n[sel] * (np.sign(dots[sel]) * area[sel])[:, None]).sum(0)
+        return v / np.linalg.norm(v)
+
+    best = max(order, key=lambda i: support(n[i]))
+    d1 = refine(n[best])
+    if support(d1) < 0.08 * total:
+        return None
+    perp = [i for i in order if abs(n[i] @ d1) < math.sin(math.radians(4.0))]
+    if not perp:
+        return None
+    best2 = max(perp, key=lambda i: support(n[i]))
+    d2 = n[best2] - (n[best2] @ d1) * d1
+    d2 = refine(d2 / np.linalg.norm(d2))
+    d2 = d2 - (d2 @ d1) * d1
+    d2 /= np.linalg.norm(d2)
+    if support(d2) < 0.08 * total:
+        # only one trusted direction: square that one, keep the rest near the file axes
+        d2 = None
+    frame = _frame_near_identity(d1, d2)
+    angle = math.degrees(math.acos(np.clip((np.trace(frame) - 1) / 2, -1, 1)))
+    if angle < _ALIGN_TOL_DEG:
+        return None
+    return frame
+
+
+def _frame_near_identity(d1, d2):
+    """Rows: the new axes, each the signed direction nearest to a file axis."""
+    if d2 is None:
+        ax = int(np.argmax(np.abs(d1)))
+        # the file axis least aligned with d1 gives a second direction
+        other = np.eye(3)[(ax + 1) % 3]
+        d2 = other - (other @ d1) * d1
+        d2 /= np.linalg.norm(d2)
+    d3 = np.cross(d1, d2)
+    dirs = [d1, d2, d3]
+    rows = [None, None, None]
+    used = set()
+    for d in sorted(dirs, key=lambda v: -np.abs(v).max()):
+        ax = int(np.argmax(np.abs(d)))
+        while ax in used:
+            ax = (ax + 1) % 3
+        used.add(ax)
+        rows[ax] = d * np.sign(d[ax])
+    frame = np.array(rows)
+    if np.linalg.det(frame) < 0:
+        worst = int(np.argmin(np.abs(np.diag(frame))))
+        frame[worst] *= -1
+    return frame
+
+
+# ---------------------------------------------------------------- cues
+
+def _coarse_occupancy(vertices, faces, res=_COARSE_RES):
+    lo = vertices.min(0)
+    ext = vertices.max(0) - lo
+    pitch = ext.max() / res
+    origin = lo - 1.5 * pitch
+    shape = tuple(int(np.floor((vertices.max(0)[i] - origin[i]) / pitch)) + 2 for i in range(3))
+    surf = surface_voxels((vertices[faces] - origin) / pitch, shape)
+    return ndimage.binary_fill_holes(surf)[1:-1, 1:-1, 1:-1]
+
+
+def face_coverage(occ: np.ndarray, axis: int, sign: int, depth_frac: float = 0.025) -> float:
+    """Share of the model's silhouette along ``axis`` backed by material near the face.
+
+    Relative to the silhouette, not to the bounding box, so that an open door or
+    an overhang does not make a covered top look open.
+    """
+    g = np.moveaxis(occ, axis, 0)
+    if sign > 0:
+        g = g[::-1]
+    d = max(2, int(round(depth_frac * max(occ.shape))))
+    silhouette = g.any(axis=0).sum()
+    if silhouette == 0:
+        return 0.0
+    return float(g[:d].any(axis=0).sum() / silhouette)
+
+
+def interior_panels(occ: np.ndarray, axis: int) -> int:
+    """Interior layers perpendicular to ``axis`` that cover over 40% of the section."""
+    g = np.moveaxis(occ, axis, 0)
+    n = g.shape[0]
+    layer = g.reshape(n, -1).mean(axis=1)
+    m = max(2, int(0.06 * n))
+    inner = layer[m:n - m]
+    if len(inner) < 3:
+        return 0
+    peak = (inner[1:-1] > 0.4) & (inner[1:-1] >= inner[:-2]) & (inner[1:-1] > inner[2:])
+    return int(peak.sum())
+
+
+def proportion_distance(dims_whd, furniture_type: str) -> float:
+    """RMS log-ratio distance of (W, D, H) to the nearest real product, scale removed."""
+    best = math.inf
+    for s_log, err, _ in _product_fits(np.asarray(dims_whd, float), furniture_type):
+        best = min(best, err)
+    return best
+
+
+def _product_fits(dims_wdh, furniture_type):
+    """(log scale, rms log error, product) for every product of the type."""
+    w, d, h = dims_wdh
+    if furniture_type == "table":
+        w, d = max(w, d), min(w, d)
+    m = np.log([w, d, h])
+    out = []
+    for p in catalog.products(furniture_type):
+        if p.depth_mm:
+            target = np.log([p.width_mm, p.depth_mm, p.height_mm])
+            sel = [0, 1, 2]
+        else:
+            target = np.log([p.width_mm, p.height_mm])
+            sel = [0, 2]
+        diff = target - m[sel]
+        s = diff.mean()
+        err = float(np.sqrt(((diff - s) ** 2).mean()))
+        out.append((float(s), err, p))
+    return out
+
+
+@dataclass(frozen=True)
+class UpChoice:
+    up: tuple[int, int]
+    front: tuple[int, int]
+    scores: dict
+    evidence: tuple[str, ...]
+
+
+def _types(furniture_type):
+    return catalog.FURNITURE_TYPES if furniture_type == "auto" else (furniture_type,)
+
+
+def _appendage(cover: float, depth: float) -> bool:
+    """Legs, a plinth or handles: little material at the face, all of it close behind."""
+    return cover < 0.6 and depth < 0.3
+
+
+def score_orientations(occ: np.ndarray, extents: np.ndarray, furniture_type: str = "auto",
+                       prior_up: tuple[int, int] | None = None) -> dict:
+    """Score each signed up axis; higher is better.  Returns {(axis, sign): (score, why)}."""
+    faces = [(a, s) for a in range(3) for s in (1, -1)]
+    cov = {f: face_coverage(occ, *f) for f in faces}
+    depth = {f: depth_to_cover(occ, *f) for f in faces}
+    panels = [interior_panels(occ, a) for a in range(3)]
+    out = {}
+    for a, s in faces:
+        top_f, bot_f = (a, s), (a, -s)
+        top, bottom = cov[top_f], cov[bot_f]
+        horiz = [b for b in range(3) if b != a]
+        side_f = [(b, t) for b in horiz for t in (1, -1)]
+        wd = sorted((extents[horiz[0]], extents[horiz[1]]), reverse=True)
+        dims = (wd[0], wd[1], extents[a])
+        per_type = {}
+        for t in _types(furniture_type):
+            prop = proportion_distance(dims, t)
+            if t == "table":
+                # a table: covered on top, a few feet below
+                cue = 1.5 * (top - bottom) + 0.5 * top
+            else:
+                # A cabinet: its top is covered and closed; its bottom is closed
+                # or stands on legs or a plinth (an appendage); its open side,
+                # if any, is a side (the front); interior panels are mostly shelves.
+                shelves = panels[a] - max(panels[b] for b in horiz)
+                cue = (2.0 * top
+                       - 1.5 * (depth[top_f] > 0.5) - 1.0 * (depth[bot_f] > 0.5)
+                       + 0.8 * _appendage(bottom, depth[bot_f])
+                       - 0.8 * _appendage(top, depth[top_f])
+                       + 0.5 * any(depth[f] > 0.5 for f in side_f)
+                       + 0.1 * float(np.clip(shelves, -3, 3)))
+            per_type[t] = cue - 1.0 * prop
+        best_t = max(per_type, key=per_type.get)
+        score = per_type[best_t]
+        if prior_up is not None and (a, s) == prior_up:
+            score += PRIOR_WEIGHT
+        out[(a, s)] = (score, f"top {top:.2f} bottom {bottom:.2f} as {best_t} "
+                              f"{per_type[best_t]:+.2f}")
+    return out
+
+
+def choose_front(occ: np.ndarray, extents: np.ndarray, up: tuple[int, int],
+                 furniture_type: str) -> tuple[tuple[int, int], str]:
+    """The file's signed axis that faces the viewer (becomes -Y).
+
+    An open side (clearly less covered than the sides of the other axis) is the
+    front: shelves and drawers open there.  Otherwise the depth axis is the
+    shorter horizontal extent, and its less covered end is the front.
+    """
+    horiz = [b for b in range(3) if b != up[0]]
+    cov = {(b, t): face_coverage(occ, b, t) for b in horiz for t in (1, -1)}
+    low = {b: min(cov[(b, 1)], cov[(b, -1)]) for b in horiz}
+    a0, a1 = horiz
+    if furniture_type != "table" and abs(low[a0] - low[a1]) > 0.15:
+        depth_axis = a0 if low[a0] < low[a1] else a1
+        why = "the open side"
+    else:
+        depth_axis = min(horiz, key=lambda b: (extents[b], b))
+        why = "the shorter horizontal extent"
+    cov_pos, cov_neg = cov[(depth_axis, 1)], cov[(depth_axis, -1)]
+    if abs(cov_pos - cov_neg) > 0.1:
+        sign = 1 if cov_pos < cov_neg else -1
+        why += f", less covered at {axis_name(depth_axis, sign)} " \
+               f"({min(cov_pos, cov_neg):.2f} against {max(cov_pos, cov_neg):.2f})"
+    else:
+        sign = 1
+        why += f"; front and back alike, {axis_name(depth_axis, 1)} taken as the front"
+    return (depth_axis, sign), why
+
+
+# ---------------------------------------------------------------- scale
+
+def infer_scale(dims_wdh_units, furniture_type: str, k: int = 5) -> tuple[float, list[str], str]:
+    """mm per unit from the k products nearest in proportion (kNN in log space)."""
+    fits = []
+    for t in _types(furniture_type):
+        fits += [(err, s, p, t) for s, err, p in _product_fits(np.asarray(dims_wdh_units), t)]
+    fits.sort(key=lambda f: (f[0], f[2].name))
+    best_type = fits[0][3]
+    near = [f for f in fits if f[3] == best_type][:k]
+    w = np.array([1.0 / (f[0] + 0.02) for f in near])
+    s_log = float((w * np.array([f[1] for f in near])).sum() / w.sum())
+    evidence = [f"{f[2].name} ({f[2].width_mm:.0f}x{f[2].depth_mm or 0:.0f}x"
+                f"{f[2].height_mm:.0f} mm, shape error {f[0]:.3f})" for f in near]
+    return math.exp(s_log), evidence, best_type
+
+
+def _parse_axis(name: str, what: str) -> tuple[int, int]:
+    if name not in AXES:
+        raise UsageError(f"--{what} {name!r}: use one of auto, x, y, z, -x, -y, -z")
+    return AXES[name]
+
+
+def orient(mesh: MeshInput, options: OrientOptions = OrientOptions()) -> PlacedMesh:
+    verts = np.asarray(mesh.vertices, dtype=float)
+    faces = mesh.faces
+    notes: list[str] = []
+    # 1. alignment
+    frame = principal_frame(verts, faces) if options.align else None
+    align_deg = 0.0
+    if frame is not None:
+        align_deg = math.degrees(math.acos(np.clip((np.trace(frame) - 1) / 2, -1, 1)))
+        verts_a = verts @ frame.T
+        notes.append(f"model squared to its main face directions (rotated {align_deg:.1f} deg)")
+    else:
+        frame = np.eye(3)
+        verts_a = verts
+    used = verts_a[np.unique(faces)]
+    extents = used.max(0) - used.min(0)
+
+    # 2. up and front
+    occ = None
+    up_inferred = options.up == "auto"
+    front_inferred = options.front == "auto"
+    evidence: list[str] = []
+    if up_inferred or front_inferred:
+        occ = _coarse_occupancy(verts_a, faces)
+    if up_inferred:
+        prior = FORMAT_UP.get(mesh.file_format)
+        scores = score_orientations(occ, extents, options.furniture_type, prior)
+        up = max(scores, key=lambda k: (scores[k][0], k == prior))
+        evidence.append(f"up {axis_name(*up)}: {scores[up][1]}")
+        ranked = sorted(scores.items(), key=lambda kv: -kv[1][0])
+        evidence.append("up scores: " + ", ".join(
+            f"{axis_name(*k)} {v[0]:+.2f}" for k, v in ranked))
+    else:
+        up = _parse_axis(options.up, "up")
+    if front_inferred:
+        front, why = choose_front(occ, extents, up, options.furniture_type)
+        evidence.append(f"front {axis_name(*front)}: {why}")
+    else:
+        front = _parse_axis(options.front, "front")
+        if front[0] == up[0]:
+            raise UsageError(f"--front {options.front} is along the up axis {axis_name(*up)}")
+
+    zk = np.zeros(3)
+    zk[up[0]] = up[1]
+    yk = np.zeros(3)
+    yk[front[0]] = -front[1]
+    xk = np.cross(yk, zk)
+    rot = np.array([xk, yk, zk]) @ frame  # file -> kit axes
+    v_kit = verts @ rot.T
+    used_kit = v_kit[np.unique(faces)]
+    ext_kit = used_kit.max(0) - used_kit.min(0)  # W, D, H in file units
+
+    # 3. scale
+    scale, source, units, sev, type_hint = _scale(mesh, options, ext_kit, notes)
+    evidence += sev
+    lo, hi = used_kit.min(0), used_kit.max(0)
+    centre = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
+    m2k = np.eye(4)
+    m2k[:3, :3] = rot * scale
+    m2k[:3, 3] = -centre * scale
+    v_mm = (v_kit - centre) * scale
+    placed = PlacedMesh(
+        source=mesh, vertices_mm=frozen_array(v_mm), model_to_kit=frozen_array(m2k),
+        scale_mm_per_unit=float(scale), scale_source=source, units=units,
+        up=axis_name(*_file_axis(frame, up)), up_inferred=up_inferred,
+        front=axis_name(*_file_axis(frame, front)), front_inferred=front_inferred,
+        aligned_deg=round(align_deg, 3), object_type_hint=type_hint,
+        scale_evidence=tuple(evidence), notes=tuple(notes),
+    )
+    log.info("oriented: up %s, front %s, %.4g mm/unit (%s), size %s mm",
+             placed.up, placed.front, scale, source, np.round(placed.extents_mm).tolist())
+    return placed
+
+
+def _file_axis(frame, ax_sign):
+    """The file axis nearest to an aligned-frame axis (for the record)."""
+    ax, sign = ax_sign
+    d = frame[ax] * sign
+    a = int(np.argmax(np.abs(d)))
+    return a, int(np.sign(d[a]))
+
+
+def _scale(mesh, options, ext_kit, notes):
+    """(mm per unit, source, units, evidence, furniture type used)."""
+    ftype = options.furniture_type
+    if options.size_mm is not None:
+        target = np.asarray(options.size_mm, float)
+        s = float(np.exp(np.mean(np.log(target / ext_kit))))
+        spread = np.abs(np.log(target / (ext_kit * s))).max()
+        if spread > math.log(1.05):
+            notes.append(f"--size-mm does not match the model's proportions "
+                         f"(off by up to {100 * (math.exp(spread) - 1):.0f}%); used the best fit")
+        return s, "size", mesh.units, [f"--size-mm {options.size_mm}"], ftype
+    if options.height_mm is not None:
+        return options.height_mm / ext_kit[2], "size", mesh.units, \
+            [f"--height-mm {options.height_mm}"], ftype
+    if options.scale is not None:
+        return float(options.scale), "scale", mesh.units, [f"--scale {options.scale}"], ftype
+    units = mesh.units if options.units == "auto" else options.units
+    if units not in ("none", "auto"):
+        if units not in UNIT_MM:
+            raise UsageError(f"--units {units!r}: use one of auto, mm, cm, m, in")
+        return UNIT_MM[units], "units", units, [f"file unit {units}"], ftype
+    s, ev, type_hint = infer_scale(ext_kit, ftype)
+    lo, hi = catalog.size_range(type_hint)
+    for unit, mm in UNIT_MM.items():
+        size = ext_kit * mm
+        in_range = bool(np.all(size >= lo * 0.8) and np.all(size <= hi * 1.25))
+        if in_range and abs(math.log(mm / s)) < math.log(1.15):
+            notes.append(f"the size fits real {type_hint}s when read as {unit}")
+            return mm, "inferred", "none", [f"read as {unit}"] + ev[:3], type_hint
+    return s, "inferred", "none", [f"scale from {len(ev)} nearest products"] + ev, type_hint
+
+
+def depth_to_cover(occ: np.ndarray, axis: int, sign: int, level: float = 0.85) -> float:
+    """How deep (share of the extent along ``axis``) one must look in from the face
+    on (axis, sign) before ``level`` of the silhouette is backed by material.
+
+    Near 0 for a closed face (a top panel), small for legs or a plinth under a
+    bottom panel, near 1 for an open front whose back panel is far behind.
+    """
+    g = np.moveaxis(occ, axis, 0)
+    if sign > 0:
+        g = g[::-1]
+    silhouette = g.any(axis=0).sum()
+    if silhouette == 0:
+        return 1.0
+    seen = np.logical_or.accumulate(g, axis=0).reshape(g.shape[0], -1).sum(axis=1)
+    k = int(np.argmax(seen >= level * silhouette))
+    return k / max(1, g.shape[0] - 1)

@@ -1,0 +1,135 @@
+"""The stages run in order, each timed; the CLI, eval and tests all come through here."""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .constants import LIMITS
+from .records import ContactGraphs, MeshInput, PlacedMesh, Primitives, VoxelGrid
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class AnalysisOptions:
+    furniture_type: str = "auto"  # auto | cabinet | table
+    units: str = "auto"
+    scale: float | None = None
+    height_mm: float | None = None
+    size_mm: tuple[float, float, float] | None = None
+    up: str = "auto"
+    front: str = "auto"
+    use_groups: bool = False
+    resolution: int | None = None
+    max_faces: int = LIMITS.max_faces
+    max_voxels: int = LIMITS.max_voxels
+
+
+@dataclass
+class Timer:
+    seconds: dict = field(default_factory=dict)
+
+    @contextmanager
+    def stage(self, name: str):
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[name] = self.seconds.get(name, 0.0) + time.perf_counter() - t0
+
+
+@dataclass(frozen=True)
+class Analysis:
+    mesh: MeshInput
+    placed: PlacedMesh
+    grid: VoxelGrid
+    primitives: Primitives
+    graphs: ContactGraphs
+    parse: object | None = None  # parse.ParseResult once structural analysis ran
+
+
+def analyse(path: str | os.PathLike, options: AnalysisOptions, timer: Timer | None = None,
+            *, structural: bool = True) -> Analysis:
+    from .contacts import contacts
+    from .lex import lex
+    from .mesh_io import load_mesh
+    from .orient import OrientOptions, orient
+    from .voxelize import voxelize
+
+    timer = timer or Timer()
+    with timer.stage("load"):
+        mesh = load_mesh(path, max_faces=options.max_faces)
+    with timer.stage("orient"):
+        placed = orient(mesh, OrientOptions(
+            up=options.up, front=options.front, units=options.units, scale=options.scale,
+            height_mm=options.height_mm, size_mm=options.size_mm,
+            furniture_type=options.furniture_type))
+    with timer.stage("voxelize"):
+        grid = voxelize(placed, resolution=options.resolution, max_voxels=options.max_voxels)
+    with timer.stage("lex"):
+        prims = lex(grid)
+    with timer.stage("contacts"):
+        graphs = contacts(prims)
+    result = Analysis(mesh=mesh, placed=placed, grid=grid, primitives=prims, graphs=graphs)
+    if structural:
+        from . import parse as parse_mod
+        with timer.stage("parse"):
+            pr = parse_mod.parse(result, options.furniture_type)
+        result = Analysis(mesh=mesh, placed=placed, grid=grid, primitives=prims,
+                          graphs=graphs, parse=pr)
+    return result
+
+
+def source_block(placed: PlacedMesh) -> dict:
+    m = placed.source
+    return {
+        "path": os.path.basename(m.path),
+        "sha256": m.sha256,
+        "faces": int(len(m.faces)),
+        "units": placed.units,
+        "scale_mm_per_unit": float(placed.scale_mm_per_unit),
+        "scale_source": placed.scale_source,
+        "up": placed.up,
+        "up_inferred": placed.up_inferred,
+        "front": placed.front,
+        "front_inferred": placed.front_inferred,
+        "aligned_deg": float(placed.aligned_deg),
+        "model_to_kit": np.asarray(placed.model_to_kit).tolist(),
+        "size_mm": [float(x) for x in placed.extents_mm],
+        "evidence": list(placed.scale_evidence),
+    }
+
+
+def primitive_record(prims: Primitives, p) -> dict:
+    lo, hi = prims.box_mm(p)
+    return {"id": p.id, "kind": p.kind, "shape": p.shape, "min_mm": lo.tolist(),
+            "max_mm": hi.tolist(), "voxels": p.voxels, "fill": p.fill,
+            "surface_only": p.surface_only}
+
+
+def inspect_payload(a: Analysis, timer: Timer) -> dict:
+    g = a.grid
+    main = a.graphs.main
+    payload = {
+        "format": "flatpack-inspect/1",
+        "source": source_block(a.placed),
+        "voxels": {"pitch_mm": g.pitch_mm, "shape": list(g.shape),
+                   "filled": int(np.asarray(g.filled).sum()),
+                   "surface": int(np.asarray(g.surface).sum())},
+        "primitives": [primitive_record(a.primitives, p) for p in a.primitives.items],
+        "contacts": [list(c) for c in main.contacts],
+        "crossings": [list(c) for c in a.graphs.crossings],
+        "primitive_graphs": len(a.graphs.graphs),
+        "handle_voxels": a.primitives.handle_voxels,
+        "notes": list(a.placed.notes) + list(g.notes) + list(a.primitives.notes),
+        "timings_s": {k: round(v, 4) for k, v in timer.seconds.items()},
+    }
+    if a.parse is not None:
+        payload["parse"] = a.parse.to_json()
+    return payload
