@@ -12,7 +12,7 @@ from . import __version__
 from .errors import FlatpackError, UsageError
 
 log = logging.getLogger("flatpack")
-_HAVE_PARSE = False  # structural analysis lands with the grammar stage
+_HAVE_PARSE = True
 
 
 class _Parser(argparse.ArgumentParser):

@@ -30,8 +30,9 @@ def _boxes(items):
 def contact_pairs(prims: Primitives, items=None, gap: int = TOL.contact_gap_vox):
     """Sorted id pairs of primitives in contact.
 
-    The meeting region is the intersection of the two boxes, each widened by
-    ``gap``; it must exist and hold filled voxels.
+    The meeting region R is the intersection of the two boxes, each widened by
+    ``gap``; the primitives touch when both hold filled voxels inside R (so that
+    a third primitive's voxels between them do not count).
     """
     items = list(prims.items if items is None else items)
     if len(items) < 2:
@@ -45,9 +46,16 @@ def contact_pairs(prims: Primitives, items=None, gap: int = TOL.contact_gap_vox)
         rhi = np.minimum(np.minimum(hi[i], hi[j]) + gap, shape)
         if np.any(rhi <= rlo):
             continue
-        if filled[tuple(slice(int(a), int(b)) for a, b in zip(rlo, rhi))].any():
-            a, b = items[i].id, items[j].id
-            pairs.append((min(a, b), max(a, b)))
+        ok = True
+        for k in (i, j):
+            a = np.maximum(rlo, lo[k])
+            b = np.minimum(rhi, hi[k])
+            if np.any(b <= a) or not filled[tuple(slice(int(x), int(y)) for x, y in zip(a, b))].any():
+                ok = False
+                break
+        if ok:
+            pa, pb = items[i].id, items[j].id
+            pairs.append((min(pa, pb), max(pa, pb)))
     return sorted(pairs)
 
 

@@ -25,6 +25,7 @@ Everything is in voxels, relative to the model: the lexer never needs the scale.
 from __future__ import annotations
 
 import logging
+from dataclasses import replace
 
 import numpy as np
 from scipy import ndimage
@@ -212,16 +213,14 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill) -> Primitives:
     items = []
     for pid, (blo, bhi, val, n_box) in enumerate(chosen, start=1):
         items.append(_make_primitive(pid, blo, bhi, val, n_box, grid, dims))
-    covered = np.zeros(filled.shape, dtype=bool)
-    for p in items:
-        covered[tuple(slice(a, b) for a, b in zip(p.lo, p.hi))] = True
-    left = filled & ~covered
-    handles, noise = _leftovers(left, items)
+    items, handles, absorbed, noise = _leftovers(filled, items)
     items += [_make_handle(len(items) + 1 + j, h, grid) for j, h in enumerate(handles)]
-    handle_vox = int(left.sum())
+    handle_vox = sum(h[2] for h in handles)
     notes = []
+    if absorbed:
+        notes.append(f"{absorbed} left-over voxels joined the primitive they sit on")
     if noise:
-        notes.append(f"{noise} left-over voxels too small to be a part were dropped")
+        notes.append(f"{noise} left-over voxels belong to no part and were dropped")
     return Primitives(grid=grid, items=tuple(items), handle_voxels=handle_vox,
                       filled_voxels=total, notes=tuple(notes))
 
@@ -302,19 +301,55 @@ def _is_round(block: np.ndarray, axis: int) -> bool:
     return 0.68 <= share <= 0.86 and corner_fill < 0.25
 
 
-def _leftovers(left: np.ndarray, items):
-    """Left-over voxel pieces: those touching the front of a panel are handles."""
+def _leftovers(filled: np.ndarray, items: list):
+    """The voxels no primitive box covers (paper: "the remaining voxels are handles").
+
+    A piece standing out from the front face of a front-facing panel is a
+    handle.  A piece that sits on a primitive and stays within two voxels of
+    its box is part of it (a moulding, a rounded edge): the box grows over it.
+    Anything else is noise and is dropped.
+    Returns (items, handles, absorbed voxels, dropped voxels).
+    """
+    covered = np.zeros(filled.shape, dtype=bool)
+    for p in items:
+        covered[tuple(slice(a, b) for a, b in zip(p.lo, p.hi))] = True
+    left = filled & ~covered
     lab, n = ndimage.label(left, structure=np.ones((3, 3, 3)))
     if n == 0:
-        return [], 0
+        return items, [], 0, 0
     sizes = np.bincount(lab.ravel())[1:]
-    handles, noise = [], 0
+    items = list(items)
+    handles, absorbed, noise = [], 0, 0
     for i, sl in enumerate(ndimage.find_objects(lab)):
-        if sizes[i] < LEX.min_voxels:
-            noise += int(sizes[i])
+        lo = np.array([s.start for s in sl])
+        hi = np.array([s.stop for s in sl])
+        size = int(sizes[i])
+        touching = [k for k, p in enumerate(items)
+                    if np.all(lo <= np.array(p.hi)) and np.all(hi >= np.array(p.lo))]
+        front = [k for k in touching if items[k].kind == "f"
+                 and hi[1] <= items[k].lo[1] + 1 and lo[1] < items[k].lo[1]
+                 and np.all(lo[[0, 2]] >= np.array(items[k].lo)[[0, 2]] - 1)
+                 and np.all(hi[[0, 2]] <= np.array(items[k].hi)[[0, 2]] + 1)]
+        if front and size >= LEX.min_voxels:
+            handles.append((tuple(int(x) for x in lo), tuple(int(x) for x in hi), size))
             continue
-        handles.append((tuple(s.start for s in sl), tuple(s.stop for s in sl), int(sizes[i])))
-    return handles, noise
+        host = None
+        for k in sorted(touching, key=lambda k: -items[k].voxels):
+            p = items[k]
+            if np.all(lo >= np.array(p.lo) - 2) and np.all(hi <= np.array(p.hi) + 2):
+                host = k
+                break
+        if host is not None:
+            p = items[host]
+            nlo = tuple(int(min(a, b)) for a, b in zip(p.lo, lo))
+            nhi = tuple(int(max(a, b)) for a, b in zip(p.hi, hi))
+            vol = int(np.prod(np.subtract(nhi, nlo)))
+            items[host] = replace(p, lo=nlo, hi=nhi, voxels=p.voxels + size,
+                                  fill=round((p.voxels + size) / max(1, vol), 4))
+            absorbed += size
+        else:
+            noise += size
+    return items, handles, absorbed, noise
 
 
 def _make_handle(pid, h, grid) -> Primitive:

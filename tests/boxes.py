@@ -1,0 +1,44 @@
+"""Build primitive graphs straight from boxes (in voxels), for grammar and parser tests."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flatpack.contacts import contact_pairs
+from flatpack.records import (ContactGraphs, Primitive, PrimitiveGraph, Primitives, VoxelGrid,
+                              frozen_array)
+
+
+def graph_from_boxes(boxes, pitch_mm: float = 10.0, margin: int = 1) -> ContactGraphs:
+    """boxes: list of (kind, lo, hi) in voxels; ids are 1, 2, ... in order."""
+    hi_all = np.max([hi for _, _, hi in boxes], axis=0) + 2 * margin
+    filled = np.zeros(tuple(int(x) for x in hi_all), dtype=bool)
+    items = []
+    for pid, (kind, lo, hi) in enumerate(boxes, start=1):
+        lo = tuple(int(v) + margin for v in lo)
+        hi = tuple(int(v) + margin for v in hi)
+        filled[tuple(slice(a, b) for a, b in zip(lo, hi))] = True
+        axis = int(np.argmin(np.subtract(hi, lo))) if kind in ("h", "v", "f") else 2
+        items.append(Primitive(id=pid, kind=kind, lo=lo, hi=hi,
+                               voxels=int(np.prod(np.subtract(hi, lo))), axis=axis))
+    grid = VoxelGrid(filled=frozen_array(filled), surface=frozen_array(filled),
+                     origin_mm=frozen_array(np.zeros(3)), pitch_mm=pitch_mm)
+    prims = Primitives(grid=grid, items=tuple(items), handle_voxels=0,
+                       filled_voxels=int(filled.sum()))
+    graph = PrimitiveGraph(primitives=prims, contacts=tuple(contact_pairs(prims)))
+    return ContactGraphs(graphs=(graph,))
+
+
+# Figure 5 of the paper, in the x-z plane (y is a shallow depth): a carcass with a
+# vertical divider, one shelf in each compartment at different heights, and one
+# wheel under the bottom; its mirror twin is missing.
+FIGURE5 = [
+    ("h", (0, 0, 4), (40, 6, 6)),      # 1 hb
+    ("h", (0, 0, 42), (40, 6, 44)),    # 2 ht
+    ("v", (0, 0, 4), (2, 6, 44)),      # 3 v left
+    ("v", (38, 0, 4), (40, 6, 44)),    # 4 v right
+    ("v", (19, 0, 6), (21, 6, 42)),    # 5 divider
+    ("h", (2, 0, 20), (19, 6, 22)),    # 6 ha left
+    ("h", (21, 0, 26), (38, 6, 28)),   # 7 ha right
+    ("wheel", (3, 0, 0), (7, 6, 4)),   # 8 wheel (left)
+]
