@@ -79,6 +79,7 @@ class Rule:
     complete: tuple[str, ...] = ()  # nonterminals generated when absent (e.g. a back)
     comment: str = ""
     fallback: bool = False  # tried only when the other rules find no derivation
+    collect: str = ""  # a node matched by every eligible node at once (a list of parts)
     # augmentation
     base: str = ""  # the id of the rule this variant comes from
     epsilon: tuple[str, ...] = ()  # ids of the empty rules folded into this variant
@@ -274,7 +275,7 @@ def _build(data: dict, path: str, sha: str, problems: list[str]) -> Grammar | No
 
 
 RULE_FIELDS = {"id", "lhs", "rhs", "contacts", "relations", "joints", "labels", "optional",
-               "mirror", "complete", "comment", "families", "fallback"}
+               "mirror", "complete", "comment", "families", "fallback", "collect"}
 
 
 def _build_rule(r, idx, nts, terms, problems) -> Rule | None:
@@ -371,6 +372,13 @@ def _build_rule(r, idx, nts, terms, problems) -> Rule | None:
     for n in optional:
         if n not in mirror_of:
             problems.append(f"{where}.optional: {n!r} has no mirror source")
+    collect = r.get("collect", "")
+    if collect:
+        if not isinstance(collect, str) or collect not in names:
+            problems.append(f"{where}.collect: {collect!r} is not a node of rhs")
+            collect = ""
+        elif len(rhs) != 1:
+            problems.append(f"{where}.collect: a collecting rule has exactly one rhs node")
     complete = _as_list(r.get("complete"), f"{where}.complete", problems)
     for n in complete:
         node_ref(n, "complete")
@@ -380,7 +388,7 @@ def _build_rule(r, idx, nts, terms, problems) -> Rule | None:
                 contacts=tuple(contacts), relations=tuple(relations), joints=tuple(joints),
                 labels=dict(labels), optional=tuple(optional), mirror_of=mirror_of,
                 complete=tuple(complete), comment=str(r.get("comment", "")),
-                fallback=bool(r.get("fallback", False)))
+                fallback=bool(r.get("fallback", False)), collect=collect)
 
 
 # ---------------------------------------------------------------- augmentation
@@ -419,7 +427,7 @@ def augment(g: Grammar) -> tuple[Rule, ...]:
                     labels={n: v for n, v in r.labels.items() if n in keep},
                     optional=r.optional, mirror_of=r.mirror_of,
                     complete=tuple(c for c in r.complete if c in drop),
-                    comment=r.comment, base=r.id, fallback=r.fallback,
+                    comment=r.comment, base=r.id, fallback=r.fallback, collect=r.collect,
                     epsilon=tuple(empty[dict(r.rhs)[n]] for n in drop), removed=drop,
                 )))
     nts = set(g.nonterminals)

@@ -300,6 +300,9 @@ class Tracer:
 
     # -- matching
     def matches(self, rule: Rule, nodes):
+        if rule.collect:
+            yield from self._collect(rule, nodes)
+            return
         names = [n for n, _ in rule.rhs]
         sym = dict(rule.rhs)
         optional = set(rule.optional)
@@ -376,6 +379,20 @@ class Tracer:
         key = rule.base or rule.id
         if best[0] > self.near.get(key, (0, 0))[0]:
             self.near[key] = (best[0], len(names))
+
+    def _collect(self, rule: Rule, nodes):
+        """A list rule: every eligible node at once (the recursive rule applied n times,
+        without its n! orders and 2^n partial lists)."""
+        name, sym = rule.rhs[0]
+        items = []
+        for x in sorted(nodes.values(), key=lambda x: x.nid):
+            self.budget.tick()
+            if not self.accepts(sym, x):
+                continue
+            if all(self.relation(r, {name: x}, nodes) for r in rule.relations):
+                items.append(x)
+        if items:
+            yield {f"{name}#{i}": x for i, x in enumerate(items)}
 
     def _overlaps_real(self, gen: PNode, real: PNode) -> bool:
         """A generated part must not stand where a real part of its kind already is."""
@@ -587,9 +604,11 @@ def _result(grammar: Grammar, graph: PrimitiveGraph, trail: list[Applied], geo: 
     joints = {}
     keys: dict = {}  # (step index, rhs node name) -> primitive id or generated key
     for idx, app in enumerate(trail):
-        res.derivation += list(app.rule.epsilon) + [app.rule.base or app.rule.id]
+        times = len(app.mapping) if app.rule.collect else 1
+        res.derivation += list(app.rule.epsilon) + [app.rule.base or app.rule.id] * times
         base = base_rules[app.rule.base or app.rule.id]
-        for name, node in app.mapping.items():
+        for raw_name, node in app.mapping.items():
+            name = raw_name.split("#")[0]
             sym = base.symbol(name)
             if sym in grammar.nonterminals:
                 continue
@@ -610,7 +629,7 @@ def _result(grammar: Grammar, graph: PrimitiveGraph, trail: list[Applied], geo: 
                 res.roles[pid] = sym
                 res.labels[pid] = label
                 node_key = pid
-            keys[(idx, name)] = node_key
+            keys[(idx, raw_name)] = node_key
         for a, b in base.joints:
             ka, kb = keys.get((idx, a)), keys.get((idx, b))
             if ka is not None and kb is not None:
@@ -690,7 +709,7 @@ def assembly_steps(trail: list[Applied], grammar: Grammar, keys: dict) -> list[l
         for idx in idxs:
             if idx is None:
                 continue
-            for name, _ in base_rules[rid].rhs:
+            for name in trail[idx].mapping:
                 if (idx, name) in keys:
                     added.append(keys[(idx, name)])
         if added:
