@@ -1,0 +1,651 @@
+"""Expert rules (paper sections 2.1 and 3.2.1): from the fabricatable graph to real parts.
+
+For every labelled primitive (and every part structure completion generated)
+a draft part is made: its name and role from the derivation, its material and
+thickness from the catalogue and the shop's stock, its shape.  Then the rules a
+cabinet maker would apply:
+
+* fronts are told apart: door or drawer front, by the k nearest real fronts
+  (part examples of the catalogue, by height and width) and by the handle;
+  a door gets its hinge side, an open door is closed onto its hinge;
+* a surface-only panel gets a real stock thickness; solid parts are planed to
+  whole millimetres; bought parts take the nearest catalogue size;
+* parts are re-positioned so that they meet exactly (``solve``): a panel is its
+  stock thickness, a part butting against another starts at its face, nearly
+  coplanar faces become coplanar, parts on the floor stand at z = 0, and equal
+  parts come out equal;
+* drawer boxes are generated behind drawer fronts, with slide clearance;
+* dimensions are verified: sides of equal height, shelf spacing against the
+  height, shelf spans against sag limits, parts against the sheet sizes.
+
+Every decision keeps its evidence, so ``flatpack inspect`` can say why a part
+is 18 mm thick and why a front is a drawer.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import catalog
+from .catalog import CATALOG_DIR
+from .config import Config
+from .errors import FabricationError, InputError, ParseError
+from .solve import BoxSystem
+
+log = logging.getLogger(__name__)
+
+SHEET_EPS = 0.05
+
+
+@dataclass
+class Draft:
+    """A part before joinery: an axis-aligned box in the kit frame (mm)."""
+
+    key: str  # "p7" for primitive 7, "g1" for a generated part
+    name: str  # side, shelf, door, leg ...
+    role: str  # grammar terminal
+    lo: np.ndarray
+    hi: np.ndarray
+    shape: str = "panel"  # panel | cylinder | profile
+    supply: str = "sheet"
+    material: str = ""
+    thickness_mm: float = 0.0
+    thin_axis: int = 2  # panels: the thickness axis; sticks/cylinders: the long axis
+    completed: bool = False
+    primitives: tuple = ()
+    surface_only: bool = False
+    evidence: list = field(default_factory=list)
+    qualifier: str = ""  # left, right, upper ... for the label
+    hinge: str = ""  # doors: "left" | "right"
+    banding: tuple = ()
+    outline: tuple = ()
+    section_mm: tuple = ()  # solid and bought parts: their cross-section (fixed)
+    parent: str = ""  # generated parts: the part they belong to (a drawer box's front)
+
+    @property
+    def size(self) -> np.ndarray:
+        return self.hi - self.lo
+
+    @property
+    def centre(self) -> np.ndarray:
+        return (self.lo + self.hi) / 2
+
+
+@dataclass(frozen=True)
+class Joint:
+    """Part a butts against part b along ``axis``; a's body lies on side ``side`` of b."""
+
+    a: str
+    b: str
+    axis: int
+    side: int
+    source: str
+
+
+@dataclass
+class SizedKit:
+    object_type: str
+    drafts: list
+    joints: list
+    steps: list  # lists of draft keys, in assembly order
+    diagnostics: list
+    grammar: dict
+    pitch_mm: float
+
+
+@functools.lru_cache(maxsize=1)
+def part_rules() -> dict:
+    path = CATALOG_DIR / "parts.toml"
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    rules = data.get("parts", {})
+    allowed = {"stock", "supply", "banding", "anchor", "group"}
+    for name, r in rules.items():
+        bad = set(r) - allowed
+        if bad:
+            raise InputError(f"{path}: parts.{name}: unknown keys {sorted(bad)}")
+        if r.get("supply") not in ("sheet", "solid", "purchased"):
+            raise InputError(f"{path}: parts.{name}.supply must be sheet, solid or purchased")
+    return rules
+
+
+def rule_for(name: str) -> dict:
+    rules = part_rules()
+    return rules.get(name, rules.get(name.split("-")[-1], {"stock": "carcass", "supply": "sheet",
+                                                             "banding": [], "anchor": "centre",
+                                                             "group": "X"}))
+
+
+def _diag(diags, code, message, parts=()):
+    diags.append({"code": code, "stage": "infer", "message": message, "parts": list(parts)})
+
+
+# ---------------------------------------------------------------- drafts
+
+def make_drafts(analysis) -> list[Draft]:
+    parse = analysis.parse
+    prims = parse.graph.primitives
+    drafts = []
+    for pid, name in sorted(parse.labels.items()):
+        p = prims.by_id(pid)
+        lo, hi = prims.box_mm(p)
+        shape = "panel"
+        if p.shape == "cylinder" or (p.kind == "wheel"):
+            shape = "cylinder"
+        if p.kind == "disc":
+            shape = "profile"
+        thin = p.axis
+        drafts.append(Draft(key=f"p{pid}", name=name, role=parse.roles[pid], lo=lo.copy(),
+                            hi=hi.copy(), shape=shape, thin_axis=int(thin),
+                            primitives=(pid,), surface_only=p.surface_only))
+    for g in parse.completed:
+        lo, hi = np.array(g["min_mm"], float), np.array(g["max_mm"], float)
+        src = next((d for d in drafts if d.primitives == (g["mirror_of"],)), None)
+        d = Draft(key=f"g{g['key'][1:]}", name=g["label"], role=g["role"], lo=lo, hi=hi,
+                  shape=src.shape if src else "panel", thin_axis=src.thin_axis if src else 2,
+                  completed=True)
+        d.evidence.append(f"completed: mirror of P{g['mirror_of']} across {g['axis']} "
+                          f"(rule {g['rule']}: a symmetric part may be missing)")
+        drafts.append(d)
+    return drafts
+
+
+# ---------------------------------------------------------------- fronts
+
+def _knn_front(height, width, k=5):
+    """Share of drawer fronts among the k real fronts nearest in (log height, log width)."""
+    rows = []
+    for kind, label in (("door", "door"), ("drawer_front", "drawer")):
+        for e in catalog.part_examples(kind):
+            if e.length_mm and e.width_mm:
+                rows.append((math.hypot(math.log(height / e.length_mm), math.log(width / e.width_mm)),
+                             label, e.product))
+    rows.sort()
+    near = rows[:k]
+    share = sum(1 for r in near if r[1] == "drawer") / max(1, len(near))
+    return share, near
+
+
+def classify_fronts(drafts: list[Draft], diags: list) -> None:
+    """Door or drawer front (paper: an IKEA-expert rule on dimensions and handle)."""
+    handles = [d for d in drafts if d.name == "handle"]
+    for d in drafts:
+        if d.name not in ("door", "drawer"):
+            continue
+        w = float(d.size[0])
+        h = float(d.size[2])
+        if d.hinge == "open":
+            continue
+        share, near = _knn_front(h, w)
+        mine = [hd for hd in handles if _touch(hd, d, 2.0)]
+        cue, why = 0.0, "no handle"
+        if mine:
+            hc = mine[0].centre
+            rel_x = (hc[0] - d.lo[0]) / max(w, 1e-6)
+            rel_z = (hc[2] - d.lo[2]) / max(h, 1e-6)
+            horizontal = mine[0].size[0] >= mine[0].size[2]
+            if 0.3 <= rel_x <= 0.7 and (horizontal or rel_z > 0.6):
+                cue, why = 0.3, "handle centred"
+            elif rel_x < 0.25 or rel_x > 0.75:
+                cue, why = -0.4, "handle near a vertical edge"
+        score = share + cue
+        is_drawer = score > 0.5 and w >= 0.8 * h
+        new = "drawer" if is_drawer else "door"
+        if new != d.name:
+            d.name = new
+            d.role = "fdrawer" if is_drawer else "fdoor"
+        names = ", ".join(f"{r[2]} ({r[1]})" for r in near[:3])
+        d.evidence.append(f"{new}: {h:.0f} high x {w:.0f} wide; {int(round(share * 5))} of the 5 "
+                          f"nearest real fronts are drawer fronts ({names}); {why}")
+    # hinge sides: opposite the handle, else the outer edge of a pair, else the nearer side
+    doors = [d for d in drafts if d.name == "door"]
+    for d in doors:
+        if d.hinge in ("left", "right"):
+            continue
+        mine = [hd for hd in handles if _touch(hd, d, 2.0)]
+        if mine:
+            rel = (mine[0].centre[0] - d.lo[0]) / max(float(d.size[0]), 1e-6)
+            d.hinge = "right" if rel < 0.5 else "left"
+            d.evidence.append(f"hinged {d.hinge}: opposite its handle")
+            continue
+        neighbours = [o for o in doors if o is not d and abs(o.lo[2] - d.lo[2]) < 0.1 * d.size[2]
+                      and (abs(o.lo[0] - d.hi[0]) < 10 or abs(o.hi[0] - d.lo[0]) < 10)]
+        if neighbours:
+            o = neighbours[0]
+            d.hinge = "left" if d.centre[0] < o.centre[0] else "right"
+            d.evidence.append(f"hinged {d.hinge}: the outer edge of a pair of doors")
+        else:
+            d.hinge = "left" if d.centre[0] <= 0 else "right"
+            d.evidence.append(f"hinged {d.hinge}: the side nearer the carcass side")
+
+
+def close_open_doors(drafts: list[Draft], diags: list) -> None:
+    """A door modelled open (a side-facing panel sticking out in front) is swung shut."""
+    carcass = [d for d in drafts if d.name in ("side", "top", "bottom")]
+    if not carcass:
+        return
+    front_y = min(d.lo[1] for d in carcass)
+    for d in drafts:
+        if d.role != "fopen":
+            continue
+        width = float(d.hi[1] - d.lo[1])  # its depth when open is its width when shut
+        t = float(d.hi[0] - d.lo[0])
+        left_hinge = d.centre[0] < 0
+        lo = np.array([(d.lo[0] if left_hinge else d.hi[0] - width), front_y - t, d.lo[2]])
+        hi = np.array([lo[0] + width, front_y, d.hi[2]])
+        d.lo, d.hi = lo, hi
+        d.role = "fdoor"
+        d.thin_axis = 1
+        d.hinge = "left" if left_hinge else "right"
+        d.evidence.append(f"modelled open; swung shut onto its {d.hinge} hinge edge")
+        _diag(diags, "I110", f"a door modelled open was swung shut ({d.key})", [d.key])
+
+
+# ---------------------------------------------------------------- materials and sizes
+
+def snap_solid(x: float, step: float = 1.0, minimum: float = 15.0) -> float:
+    return max(minimum, round(x / step) * step)
+
+
+WHEEL_DIAMETERS = (40.0, 50.0, 75.0, 100.0, 125.0)  # common castor sizes (tool default)
+ROUND_LEG_DIAMETERS = (25.0, 30.0, 35.0, 40.0, 50.0, 60.0, 80.0)
+
+
+def assign_materials(drafts: list[Draft], config: Config, object_type: str, diags: list,
+                     material_override: str | None = None) -> None:
+    for d in drafts:
+        rule = rule_for(d.name)
+        supply = rule.get("supply", "sheet")
+        # round legs and columns are bought (turned or metal legs); square ones are solid wood
+        if d.name in ("leg", "column") and d.shape == "cylinder":
+            supply = "purchased"
+        if d.name == "leg" and object_type == "cabinet" and d.shape != "cylinder":
+            supply = "solid"
+        d.supply = supply
+        d.banding = tuple(rule.get("banding", ()))
+        if supply == "sheet":
+            stock = rule.get("stock", "carcass")
+            mat_name = config.stock[stock]
+            if material_override and stock in ("carcass", "front", "table_frame"):
+                mat_name = material_override
+            mat = config.material(mat_name)
+            d.material = mat.name
+            if d.shape != "profile" and d.size[d.thin_axis] > 1.5 * float(np.min(d.size)):
+                d.thin_axis = int(np.argmin(d.size))  # a stick-like primitive cut from sheet
+            d.thickness_mm = mat.thickness_mm
+            modelled = float(d.size[d.thin_axis])
+            how = "surface only in the model" if d.surface_only else f"{modelled:.0f} mm in the model"
+            d.evidence.append(f"{mat.thickness_mm:g} mm: {stock} stock {mat.name} ({how})")
+        elif supply == "solid":
+            mat = config.material(config.stock["solid"])
+            d.material = mat.name
+            long_ax = int(np.argmax(d.size))
+            cross = [k for k in range(3) if k != long_ax]
+            sec = tuple(snap_solid(float(d.size[k])) for k in cross)
+            d.section_mm = sec
+            d.thin_axis = long_ax
+            d.thickness_mm = min(sec)
+            d.evidence.append(f"solid {mat.name}, section {sec[0]:g} x {sec[1]:g} mm planed from "
+                              f"the model's {d.size[cross[0]]:.0f} x {d.size[cross[1]]:.0f} mm")
+        else:
+            d.material = "purchased"
+            long_ax = int(np.argmax(d.size)) if d.name != "wheel" else 2
+            if d.name == "wheel":
+                dia = min(WHEEL_DIAMETERS, key=lambda v: abs(v - float(d.size[2])))
+                width = snap_solid(float(min(d.size[0], d.size[1])), minimum=15.0)
+                d.section_mm = (dia, dia, width)
+                d.thin_axis = int(np.argmin(d.size[:2]))  # the wheel's axle
+                d.evidence.append(f"castor {dia:g} mm: the nearest stock size to the model's "
+                                  f"{d.size[2]:.0f} mm")
+            elif d.shape == "cylinder":
+                cross = [k for k in range(3) if k != long_ax]
+                dia = min(ROUND_LEG_DIAMETERS, key=lambda v: abs(v - float(np.mean(d.size[cross]))))
+                d.section_mm = (dia, dia)
+                d.thin_axis = long_ax
+                d.evidence.append(f"bought round {d.name} of {dia:g} mm diameter")
+            else:
+                d.section_mm = tuple(float(round(v)) for v in d.size)
+                d.thin_axis = long_ax
+                d.evidence.append(f"bought {d.name}")
+            d.thickness_mm = float(min(d.section_mm))
+
+
+# ---------------------------------------------------------------- joints and geometry
+
+def _touch(a: Draft, b: Draft, tol: float) -> bool:
+    return bool(np.all(a.lo <= b.hi + tol) and np.all(b.lo <= a.hi + tol))
+
+
+def contact_axis(a: Draft, b: Draft, tol: float) -> tuple[int, int] | None:
+    """Where a ends at b: (axis, side of b on which a's body lies), or None."""
+    best = None
+    for k in range(3):
+        starts_in = (b.lo[k] - tol <= a.lo[k] <= b.hi[k] + tol) and a.hi[k] > b.hi[k] + tol
+        ends_in = (b.lo[k] - tol <= a.hi[k] <= b.hi[k] + tol) and a.lo[k] < b.lo[k] - tol
+        for ok, side in ((starts_in, 1), (ends_in, -1)):
+            if ok:
+                # prefer the axis along which b is thinnest: a meets b's face
+                key = (float(b.hi[k] - b.lo[k]), k)
+                if best is None or key < best[0]:
+                    best = (key, (k, side))
+    return None if best is None else best[1]
+
+
+def joints_from_parse(drafts: list[Draft], analysis, tol: float) -> list[Joint]:
+    by_prim = {d.primitives[0]: d for d in drafts if d.primitives}
+    out = []
+    for a_pid, b_pid, source in analysis.parse.joints:
+        a, b = by_prim.get(a_pid), by_prim.get(b_pid)
+        if a is None or b is None:
+            continue
+        c = contact_axis(a, b, tol)
+        if c is None:
+            c2 = contact_axis(b, a, tol)
+            if c2 is None:
+                continue
+            a, b, c = b, a, c2
+            source += " (reversed by the geometry)"
+        out.append(Joint(a.key, b.key, c[0], c[1], source))
+    # completed parts join what their mirror source joins, mirrored
+    for d in drafts:
+        if not d.completed:
+            continue
+        for e in drafts:
+            if e is d or e.completed or not _touch(d, e, tol):
+                continue
+            c = contact_axis(d, e, tol)
+            if c is not None:
+                out.append(Joint(d.key, e.key, c[0], c[1], "completed part"))
+    return out
+
+
+def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list) -> None:
+    """Solve the face equalities (see ``solve``) and write the boxes back."""
+    idx = {d.key: i for i, d in enumerate(drafts)}
+    sys = BoxSystem(np.array([d.lo for d in drafts]), np.array([d.hi for d in drafts]))
+    tol = 1.5 * pitch
+    lo_all = np.min([d.lo for d in drafts], axis=0)
+    hi_all = np.max([d.hi for d in drafts], axis=0)
+    # 1. thickness and sections
+    for i, d in enumerate(drafts):
+        if d.supply == "sheet" and d.shape in ("panel", "profile"):
+            t = d.thin_axis
+            sys.size(i, t, d.thickness_mm, f"{d.key} thickness")
+            anchor = rule_for(d.name).get("anchor", "centre")
+            if anchor == "outer":
+                # trust the face on the outside of the piece
+                outer_high = abs(d.hi[t] - hi_all[t]) < abs(d.lo[t] - lo_all[t])
+                if abs(d.hi[t] - hi_all[t]) > tol and abs(d.lo[t] - lo_all[t]) > tol:
+                    outer_high = d.centre[t] > (lo_all[t] + hi_all[t]) / 2
+                sys.trust(i, outer_high, t, 20.0)
+                sys.trust(i, not outer_high, t, 0.05)
+        elif d.section_mm:
+            if d.name == "wheel":
+                dia, _, width = d.section_mm
+                axle = d.thin_axis
+                for k in range(3):
+                    sys.size(i, k, width if k == axle else dia, f"{d.key} wheel")
+            else:
+                cross = [k for k in range(3) if k != d.thin_axis]
+                for k, s in zip(cross, d.section_mm):
+                    sys.size(i, k, s, f"{d.key} section")
+    # 2. the floor
+    for i, d in enumerate(drafts):
+        if d.lo[2] - lo_all[2] <= tol:
+            sys.fix(i, False, 2, 0.0, f"{d.key} on the floor")
+    # 3. butt joints: a starts where b ends
+    for j in joints:
+        a, b = idx[j.a], idx[j.b]
+        if j.side > 0:
+            sys.equal_faces(a, False, b, True, j.axis, f"{j.a} butts {j.b}")
+        else:
+            sys.equal_faces(a, True, b, False, j.axis, f"{j.a} butts {j.b}")
+    # 4. coplanar faces stay coplanar: touching parts, and the faces of the envelope
+    n = len(drafts)
+    for i in range(n):
+        for k in range(n):
+            if k <= i:
+                continue
+            di, dk = drafts[i], drafts[k]
+            touching = _touch(di, dk, tol)
+            for ax in range(3):
+                for high in (False, True):
+                    vi = di.hi[ax] if high else di.lo[ax]
+                    vk = dk.hi[ax] if high else dk.lo[ax]
+                    if abs(vi - vk) > tol:
+                        continue
+                    envelope = abs(vi - (hi_all[ax] if high else lo_all[ax])) <= tol
+                    if touching or envelope:
+                        if not sys.linked(i, high, k, high, ax):
+                            sys.equal_faces(i, high, k, high, ax, f"{di.key}/{dk.key} coplanar")
+    lo, hi = sys.solve()
+    for i, d in enumerate(drafts):
+        d.lo, d.hi = lo[i], hi[i]
+    important = [r for r in sys.refused if "coplanar" not in r]
+    if important:
+        _diag(diags, "W210", f"{len(important)} fitting constraint(s) contradicted others and "
+                             f"were left out: {'; '.join(important[:4])}")
+
+
+def remove_overlaps(drafts: list[Draft], joints: list[Joint], diags: list,
+                    limit_mm: float = 0.1) -> None:
+    """Where two parts still interpenetrate, trim the one that butts (or the smaller)."""
+    butts = {(j.a, j.b): j for j in joints}
+    for _ in range(3):
+        changed = False
+        for a in drafts:
+            for b in drafts:
+                if a is b:
+                    continue
+                ov = np.minimum(a.hi, b.hi) - np.maximum(a.lo, b.lo)
+                if np.all(ov > limit_mm):
+                    j = butts.get((a.key, b.key))
+                    if j is None and (b.key, a.key) in butts:
+                        continue  # handled when the loop reaches (b, a)
+                    if j is None:
+                        if float(np.prod(a.size)) > float(np.prod(b.size)):
+                            continue
+                        k = int(np.argmin(ov))
+                        side = 1 if a.centre[k] > b.centre[k] else -1
+                    else:
+                        k, side = j.axis, j.side
+                    if side > 0:
+                        a.lo[k] = b.hi[k]
+                    else:
+                        a.hi[k] = b.lo[k]
+                    changed = True
+        if not changed:
+            break
+
+
+# ---------------------------------------------------------------- generated parts
+
+SLIDE_CLEARANCE_MM = 13.0  # hardware.csv: Accuride 3832 needs 12.9-13.2 mm a side
+SLIDE_THICKNESS_MM = 12.7
+DRAWER_DEPTH_CLEARANCE_MM = 12.7  # hardware.csv: box depth = cabinet depth - 1/2 in
+DRAWER_HEIGHT_CLEARANCE_MM = 12.7  # hardware.csv: box height = opening - 1/2 in
+SLIDE_STEP_MM = 50.8  # hardware.csv: slides come in 2 in steps, 254-711 mm
+
+
+def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
+                     diags: list) -> None:
+    walls = [d for d in drafts if d.name in ("side", "divider")]
+    backs = [d for d in drafts if d.name == "back"]
+    g = sum(1 for d in drafts if d.key.startswith("g")) + 1
+    for front in [d for d in drafts if d.name == "drawer"]:
+        left = [w for w in walls if w.hi[0] <= front.centre[0] and w.lo[2] < front.centre[2] < w.hi[2]]
+        right = [w for w in walls if w.lo[0] >= front.centre[0] and w.lo[2] < front.centre[2] < w.hi[2]]
+        if not left or not right:
+            _diag(diags, "W230", f"drawer front {front.key} has no walls to run on; no box made",
+                  [front.key])
+            continue
+        wl = max(left, key=lambda w: w.hi[0])
+        wr = min(right, key=lambda w: w.lo[0])
+        x0, x1 = wl.hi[0] + SLIDE_CLEARANCE_MM, wr.lo[0] - SLIDE_CLEARANCE_MM
+        y0 = front.hi[1]
+        back_y = min([b.lo[1] for b in backs] + [max(wl.hi[1], wr.hi[1])])
+        depth_room = back_y - y0 - DRAWER_DEPTH_CLEARANCE_MM
+        slide = math.floor(depth_room / SLIDE_STEP_MM) * SLIDE_STEP_MM
+        slide = min(max(slide, 254.0), 711.2)
+        if slide > depth_room + 1e-6 or x1 - x0 < 100:
+            _diag(diags, "W231", f"no room for a drawer box behind {front.key}", [front.key])
+            continue
+        box_h = max(60.0, float(front.size[2]) - 2 * DRAWER_HEIGHT_CLEARANCE_MM)
+        z0 = front.lo[2] + DRAWER_HEIGHT_CLEARANCE_MM
+        side_mat = config.material(config.stock["drawer_box"])
+        bot_mat = config.material(config.stock["drawer_bottom"])
+        ts, tb = side_mat.thickness_mm, bot_mat.thickness_mm
+        y1 = y0 + slide
+        boxes = [
+            ("drawer-side", "left", [x0, y0, z0], [x0 + ts, y1, z0 + box_h], 0, side_mat),
+            ("drawer-side", "right", [x1 - ts, y0, z0], [x1, y1, z0 + box_h], 0, side_mat),
+            ("drawer-back", "", [x0 + ts, y1 - ts, z0 + tb], [x1 - ts, y1, z0 + box_h], 1, side_mat),
+            ("drawer-bottom", "", [x0, y0, z0 - tb], [x1, y1, z0], 2, bot_mat),
+        ]
+        made = []
+        for name, qual, lo, hi, thin, mat in boxes:
+            d = Draft(key=f"g{g}", name=name, role=name, lo=np.array(lo, float),
+                      hi=np.array(hi, float), thin_axis=thin, completed=True, supply="sheet",
+                      material=mat.name, thickness_mm=mat.thickness_mm, qualifier=qual,
+                      parent=front.key)
+            d.evidence.append(f"drawer box behind {front.key}: {slide:.0f} mm slides, "
+                              f"{SLIDE_CLEARANCE_MM:g} mm a side (expert rule, hardware.csv)")
+            g += 1
+            drafts.append(d)
+            made.append(d)
+        sl, sr, bk, bt = made
+        joints += [Joint(bk.key, sl.key, 0, 1, "drawer box"), Joint(bk.key, sr.key, 0, -1, "drawer box"),
+                   Joint(sl.key, front.key, 1, 1, "drawer box"), Joint(sr.key, front.key, 1, 1, "drawer box"),
+                   Joint(bt.key, sl.key, 2, -1, "drawer box"), Joint(bt.key, sr.key, 2, -1, "drawer box")]
+        # the slides: bought parts between the box sides and the walls
+        for qual, lo, hi, wall in (("left", [wl.hi[0], y0, z0 + box_h / 2 - 22.5],
+                                    [x0, y0 + slide, z0 + box_h / 2 + 22.5], wl),
+                                   ("right", [x1, y0, z0 + box_h / 2 - 22.5],
+                                    [wr.lo[0], y0 + slide, z0 + box_h / 2 + 22.5], wr)):
+            d = Draft(key=f"g{g}", name="slide", role="slide", lo=np.array(lo, float),
+                      hi=np.array(hi, float), thin_axis=0, completed=True, supply="purchased",
+                      material="purchased", qualifier=qual, parent=front.key,
+                      section_mm=(SLIDE_CLEARANCE_MM, 45.0, slide))
+            d.evidence.append(f"ball-bearing slide {slide:.0f} mm (2 in steps, hardware.csv)")
+            g += 1
+            drafts.append(d)
+            joints.append(Joint(d.key, wall.key, 0, 1 if qual == "left" else -1, "slide"))
+            box_side = sl if qual == "left" else sr
+            joints.append(Joint(d.key, box_side.key, 0, -1 if qual == "left" else 1, "slide"))
+        front.evidence.append(f"drawer box of {len(made)} parts generated behind it")
+
+
+# ---------------------------------------------------------------- verification
+
+SAG_SPAN_MM = {"particleboard": 610.0, "mdf": 610.0, "plywood": 762.0, "solid": 914.0}  # rules.md
+
+
+def verify(drafts: list[Draft], config: Config, object_type: str, diags: list) -> None:
+    sides = [d for d in drafts if d.name == "side" and object_type == "cabinet"]
+    if len(sides) >= 2:
+        hs = [float(d.size[2]) for d in sides]
+        if max(hs) - min(hs) > 0.5:
+            _diag(diags, "W201", f"the sides differ in height ({min(hs):.0f} to {max(hs):.0f} mm)",
+                  [d.key for d in sides])
+    shelves = sorted([d for d in drafts if d.name in ("shelf", "hutch-shelf")],
+                     key=lambda d: d.lo[2])
+    for d in shelves:
+        span = float(d.size[0])
+        mat = config.materials.get(d.material)
+        limit = SAG_SPAN_MM.get(mat.kind if mat else "", 610.0)
+        if span > limit:
+            _diag(diags, "W202", f"shelf {d.key} spans {span:.0f} mm, more than the {limit:.0f} mm "
+                                 f"a {mat.kind if mat else ''} shelf carries without visible sag "
+                                 "(rules.md); consider a divider or thicker stock", [d.key])
+    gaps = [b.lo[2] - a.hi[2] for a, b in zip(shelves, shelves[1:])
+            if abs(a.centre[0] - b.centre[0]) < 0.25 * a.size[0]]
+    tight = [g for g in gaps if 0 < g < 150]
+    if tight:
+        _diag(diags, "W203", f"{len(tight)} shelf gap(s) under 150 mm: hard to use for books",
+              [])
+    for d in drafts:
+        if d.supply != "sheet":
+            continue
+        mat = config.materials[d.material]
+        L, W = sorted((float(v) for k, v in enumerate(d.size) if k != d.thin_axis), reverse=True)
+        sL, sW = mat.sheet_mm
+        if L > sL + SHEET_EPS or W > sW + SHEET_EPS:
+            raise FabricationError(
+                f"part {d.name} ({d.key}) is {L:.0f} x {W:.0f} mm, larger than every "
+                f"{mat.name} sheet ({sL:.0f} x {sW:.0f} mm)", stage="infer",
+                details="use a larger sheet in the config, or a model of a smaller piece")
+
+
+# ---------------------------------------------------------------- the stage
+
+def infer(analysis, config: Config, material: str | None = None) -> SizedKit:
+    parse = analysis.parse
+    if parse is None or not parse.ok:
+        raise ParseError(f"no derivation: {parse.reason if parse else 'not parsed'}")
+    diags: list = []
+    pitch = analysis.grid.pitch_mm
+    object_type = parse.furniture_type or "cabinet"
+    if material is not None and material not in config.materials:
+        from .errors import UsageError
+        raise UsageError(f"--material {material!r}: not a material of the config "
+                         f"({', '.join(sorted(config.materials))})")
+    drafts = make_drafts(analysis)
+    close_open_doors(drafts, diags)
+    classify_fronts(drafts, diags)
+    assign_materials(drafts, config, object_type, diags, material)
+    tol = 1.5 * pitch
+    joints = joints_from_parse(drafts, analysis, tol)
+    fit(drafts, joints, pitch, diags)
+    remove_overlaps(drafts, joints, diags)
+    add_drawer_boxes(drafts, config, joints, diags)
+    _qualify(drafts)
+    verify(drafts, config, object_type, diags)
+    steps = _steps(parse, drafts)
+    return SizedKit(object_type=object_type, drafts=drafts, joints=joints, steps=steps,
+                    diagnostics=diags, pitch_mm=pitch,
+                    grammar={"name": parse.grammar, "sha256": parse.grammar_sha256,
+                             "derivation": list(parse.derivation)})
+
+
+def _qualify(drafts: list[Draft]) -> None:
+    """left/right/upper... so that labels say which one."""
+    by_name: dict = {}
+    for d in drafts:
+        by_name.setdefault(d.name, []).append(d)
+    for name, ds in by_name.items():
+        if len(ds) == 2 and not any(d.qualifier for d in ds):
+            a, b = sorted(ds, key=lambda d: d.centre[0])
+            if abs(a.centre[0] - b.centre[0]) > 1:
+                a.qualifier, b.qualifier = "left", "right"
+            else:
+                a, b = sorted(ds, key=lambda d: d.centre[2])
+                a.qualifier, b.qualifier = "lower", "upper"
+
+
+def _steps(parse, drafts: list[Draft]) -> list[list[str]]:
+    """The derivation's steps in part keys; generated parts join their parent's step."""
+    key_of = {d.primitives[0]: d.key for d in drafts if d.primitives}
+    mirrored = [d for d in drafts if d.completed and not d.parent]
+    gen_map = {c["key"]: d.key for c, d in zip(parse.completed, mirrored)}
+    steps = []
+    for s in parse.steps:
+        keys = [key_of[k] if isinstance(k, int) else gen_map.get(k) for k in s]
+        keys = [k for k in keys if k]
+        if keys:
+            steps.append(keys)
+    for d in drafts:
+        if d.parent:
+            for s in steps:
+                if d.parent in s:
+                    s.append(d.key)
+                    break
+    placed = {k for s in steps for k in s}
+    extra = [d.key for d in drafts if d.key not in placed]
+    if extra:
+        steps.append(extra)
+    return steps
