@@ -521,7 +521,8 @@ def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
         sl, sr, bk, bt = made
         joints += [Joint(bk.key, sl.key, 0, 1, "drawer box"), Joint(bk.key, sr.key, 0, -1, "drawer box"),
                    Joint(sl.key, front.key, 1, 1, "drawer box"), Joint(sr.key, front.key, 1, 1, "drawer box"),
-                   Joint(bt.key, sl.key, 2, -1, "drawer box"), Joint(bt.key, sr.key, 2, -1, "drawer box")]
+                   Joint(sl.key, bt.key, 2, 1, "drawer box"), Joint(sr.key, bt.key, 2, 1, "drawer box"),
+                   Joint(bk.key, bt.key, 2, 1, "drawer box")]
         # the slides: bought parts between the box sides and the walls
         for qual, lo, hi, wall in (("left", [wl.hi[0], y0, z0 + box_h / 2 - 22.5],
                                     [x0, y0 + slide, z0 + box_h / 2 + 22.5], wl),

@@ -164,7 +164,8 @@ def _box_overlap(alo, ahi, blo, bhi) -> int:
     return int(np.prod(np.maximum(d, 0)))
 
 
-def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill) -> Primitives:
+def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Primitives:
+    """Primitives of the voxels; ``mesh`` (the PlacedMesh) lets seams split touching parts."""
     filled = np.asarray(grid.filled)
     dims = np.array(filled.shape) - 2  # without the margin
     big = int(dims.max())
@@ -213,8 +214,11 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill) -> Primitives:
     items = []
     for pid, (blo, bhi, val, n_box) in enumerate(chosen, start=1):
         items.append(_make_primitive(pid, blo, bhi, val, n_box, grid, dims))
+    if mesh is not None:
+        items = split_at_seams(items, grid, mesh)
     items, handles, absorbed, noise = _leftovers(filled, items)
     items += [_make_handle(len(items) + 1 + j, h, grid) for j, h in enumerate(handles)]
+    items = [replace(p, id=i) for i, p in enumerate(items, start=1)]
     handle_vox = sum(h[2] for h in handles)
     notes = []
     if absorbed:
@@ -223,6 +227,122 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill) -> Primitives:
         notes.append(f"{noise} left-over voxels belong to no part and were dropped")
     return Primitives(grid=grid, items=tuple(items), handle_voxels=handle_vox,
                       filled_voxels=total, notes=tuple(notes))
+
+
+def _seam_points(mesh, pitch: float):
+    """Points sampled on the mesh faces that are perpendicular to an axis, per axis:
+    {axis: (points (k, 3), area per point (k,))}.  A fixed barycentric lattice, so
+    the result is the same every run."""
+    v = np.asarray(mesh.vertices_mm)
+    tri = v[np.asarray(mesh.faces)]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = np.linalg.norm(n, axis=1) / 2
+    out = {}
+    for u in range(3):
+        sel = (area > 0) & (np.abs(n[:, u]) > 0.95 * 2 * np.maximum(area, 1e-300))
+        if not sel.any():
+            continue
+        t = tri[sel]
+        a = area[sel]
+        pts, wts = [], []
+        for k in np.unique(np.clip(np.ceil(np.sqrt(a / (0.25 * pitch * pitch))), 1, 40).astype(int)):
+            grp = np.ceil(np.sqrt(a / (0.25 * pitch * pitch))).clip(1, 40).astype(int) == k
+            i, j = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
+            keep = i + j < k
+            b1 = (i[keep] + 1 / 3) / k
+            b2 = (j[keep] + 1 / 3) / k
+            tg = t[grp]
+            p = (tg[:, None, 0] + b1[None, :, None] * (tg[:, None, 1] - tg[:, None, 0])
+                 + b2[None, :, None] * (tg[:, None, 2] - tg[:, None, 0]))
+            pts.append(p.reshape(-1, 3))
+            wts.append(np.repeat(a[grp] / len(b1), len(b1)))
+        out[u] = (np.concatenate(pts), np.concatenate(wts))
+    return out
+
+
+def split_at_seams(items: list, grid: VoxelGrid, mesh, share: float = 0.6) -> list:
+    """Split a panel where the mesh has an internal seam: the end faces of two parts that
+    touch edge to edge (two doors side by side, a door above a drawer front) lie in one
+    plane right across the panel.  Voxels cannot see such a seam; the mesh's faces can.
+    The panel is cut at its strongest seam, then each piece is searched again (a
+    guillotine split), so that a seam between two doors does not cut the drawers below.
+    """
+    pitch = grid.pitch_mm
+    samples = _seam_points(mesh, pitch)
+    filled = np.asarray(grid.filled)
+
+    def best_seam(lo, hi, t, others):
+        best = None
+        for u, (pts, wts) in samples.items():
+            if u == t:
+                continue
+            w = [k for k in range(3) if k != u]
+            cross = float(np.prod([hi[k] - lo[k] for k in w]))
+            if cross <= 0:
+                continue
+            inside = np.all((pts >= lo - 0.3 * pitch) & (pts <= hi + 0.3 * pitch), axis=1)
+            for olo, ohi in others:  # faces of another part (grown into this box) are not seams
+                inside &= ~np.all((pts >= olo - 0.5 * pitch) & (pts <= ohi + 0.5 * pitch), axis=1)
+            if not inside.any():
+                continue
+            pos = pts[inside, u]
+            bins = np.round((pos - lo[u]) / (0.5 * pitch)).astype(int)
+            sums = np.bincount(bins - bins.min(), weights=wts[inside])
+            for off in np.argsort(-sums):
+                x = lo[u] + (off + bins.min()) * 0.5 * pitch
+                if sums[off] < share * cross:
+                    break
+                if x - lo[u] < 2.5 * pitch or hi[u] - x < 2.5 * pitch:
+                    continue  # the panel's own ends
+                score = sums[off] / cross
+                if best is None or score > best[0]:
+                    best = (score, u, x)
+                break
+        return best
+
+    def split(lo_v, hi_v, t, depth, others):
+        lo, hi = grid.to_mm(lo_v), grid.to_mm(hi_v)
+        seam = best_seam(lo, hi, t, others) if depth < 8 else None
+        if seam is None:
+            return [(lo_v, hi_v)]
+        _, u, x = seam
+        c = int(round((x - grid.origin_mm[u]) / pitch))
+        a_hi = list(hi_v)
+        a_hi[u] = c
+        b_lo = list(lo_v)
+        b_lo[u] = c
+        out = []
+        for plo, phi in ((list(lo_v), a_hi), (b_lo, list(hi_v))):
+            if phi[u] - plo[u] >= 2:  # thinner is the gap between two fronts
+                out += split(plo, phi, t, depth + 1, others)
+        return out
+
+    out = []
+    for p in items:
+        if p.kind not in ("h", "v", "f"):
+            out.append(p)
+            continue
+        boxes = [(grid.to_mm(q.lo), grid.to_mm(q.hi)) for q in items
+                 if q is not p and q.kind in ("h", "v", "f", "leg", "pole")]
+        pieces = split(list(p.lo), list(p.hi), p.axis, 0, boxes)
+        if len(pieces) == 1:
+            out.append(p)
+            continue
+        others = [q for q in items if q is not p]
+        keep = []
+        for plo, phi in pieces:
+            vol = max(1, int(np.prod(np.subtract(phi, plo))))
+            inside = max((_box_overlap(np.array(plo), np.array(phi), np.array(q.lo), np.array(q.hi))
+                          for q in others), default=0)
+            if inside < 0.8 * vol:  # a piece that is only the overlap with a neighbour goes
+                keep.append((plo, phi))
+        for k, (plo, phi) in enumerate(keep or pieces):
+            sl = tuple(slice(int(x), int(y)) for x, y in zip(plo, phi))
+            vox = int(filled[sl].sum())
+            vol = int(np.prod(np.subtract(phi, plo)))
+            out.append(replace(p, lo=tuple(int(v) for v in plo), hi=tuple(int(v) for v in phi),
+                               voxels=vox, fill=round(vox / max(1, vol), 4)))
+    return out
 
 
 def _merge_twins(chosen, filled, panel_max):
@@ -319,7 +439,7 @@ def _leftovers(filled: np.ndarray, items: list):
         return items, [], 0, 0
     sizes = np.bincount(lab.ravel())[1:]
     items = list(items)
-    handles, absorbed, noise = [], 0, 0
+    handles, blocks, absorbed, noise = [], [], 0, 0
     for i, sl in enumerate(ndimage.find_objects(lab)):
         lo = np.array([s.start for s in sl])
         hi = np.array([s.stop for s in sl])
@@ -347,9 +467,29 @@ def _leftovers(filled: np.ndarray, items: list):
             items[host] = replace(p, lo=nlo, hi=nhi, voxels=p.voxels + size,
                                   fill=round((p.voxels + size) / max(1, vol), 4))
             absorbed += size
+        elif size >= max(27, int(0.0002 * filled.sum())):
+            blocks.append((lo, hi, size))
         else:
             noise += size
+    for lo, hi, size in blocks:
+        items.append(_make_block(len(items) + 1, lo, hi, size, filled))
     return items, handles, absorbed, noise
+
+
+def _make_block(pid, lo, hi, size, filled) -> Primitive:
+    """A compact body the seeds missed: a block, or a wheel when it is round and low."""
+    sl = tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))
+    dims = np.subtract(hi, lo)
+    kind, shape, axis = "block", "box", int(np.argmin(dims))
+    for ax in (0, 1):  # a wheel turns about a horizontal axle
+        other = [k for k in range(3) if k != ax]
+        if abs(int(dims[other[0]]) - int(dims[other[1]])) <= 2 and _is_round(filled[sl], ax):
+            kind, shape, axis = "wheel", "cylinder", ax
+            break
+    vol = int(np.prod(dims))
+    return Primitive(id=pid, kind=kind, lo=tuple(int(x) for x in lo),
+                     hi=tuple(int(x) for x in hi), voxels=size, shape=shape, axis=axis,
+                     fill=round(size / max(1, vol), 4))
 
 
 def _make_handle(pid, h, grid) -> Primitive:

@@ -166,7 +166,11 @@ class Geometry:
         return a.lo[ax] >= b.lo[ax] - t and a.hi[ax] <= b.hi[ax] + t
 
     def overlaps(self, a, b, ax):
-        return min(a.hi[ax], b.hi[ax]) - max(a.lo[ax], b.lo[ax]) > self.tol
+        """The two ranges share more than the tolerance and more than a quarter of the
+        shorter one: boxes grown into a neighbour's thickness do not count as beside it."""
+        ov = min(a.hi[ax], b.hi[ax]) - max(a.lo[ax], b.lo[ax])
+        short = min(a.hi[ax] - a.lo[ax], b.hi[ax] - b.lo[ax])
+        return ov > self.tol and ov >= 0.25 * short
 
     def level(self, a, b, ax):
         t = self.tol

@@ -73,7 +73,7 @@ def analyse(path: str | os.PathLike, options: AnalysisOptions, timer: Timer | No
     with timer.stage("voxelize"):
         grid = voxelize(placed, resolution=options.resolution, max_voxels=options.max_voxels)
     with timer.stage("lex"):
-        prims = lex(grid)
+        prims = lex(grid, mesh=placed)
     with timer.stage("contacts"):
         graphs = contacts(prims)
     result = Analysis(mesh=mesh, placed=placed, grid=grid, primitives=prims, graphs=graphs)

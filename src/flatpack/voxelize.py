@@ -189,6 +189,29 @@ def _tri_box_overlap(tri, n, centre, h=0.5):
     return ok
 
 
+def fill_cavities(surf: np.ndarray, slab: float = 0.2, stick: float = 0.3,
+                  tiny_frac: float = 0.06) -> np.ndarray:
+    """Fill the closed cavities that are the inside of a part, not of the furniture.
+
+    A cavity (empty voxels that cannot reach the outside) shaped like a slab (its
+    smallest extent at most ``slab`` of the middle one) is a panel's inside; shaped
+    like a stick (middle extent at most ``stick`` of the largest) a leg's or rail's;
+    a cavity under ``tiny_frac`` of the model is a small solid.  A boxy cavity is a
+    compartment closed by doors, a back and panels (a closed cabinet): it stays empty.
+    """
+    holes = ndimage.binary_fill_holes(surf) & ~surf
+    out = surf.copy()
+    if not holes.any():
+        return out
+    big = max(surf.shape)
+    lab, _ = ndimage.label(holes)
+    for i, sl in enumerate(ndimage.find_objects(lab), start=1):
+        a, b, c = sorted(s.stop - s.start for s in sl)
+        if a <= slab * b or b <= stick * c or c <= tiny_frac * big:
+            out[sl] |= lab[sl] == i
+    return out
+
+
 def fill_tubes(filled: np.ndarray, max_width_frac: float = 0.2) -> np.ndarray:
     """Fill the inside of open tubes (legs and rails modelled without end caps).
 
@@ -256,6 +279,6 @@ def voxelize(placed: PlacedMesh, *, resolution: int | None = None,
     shape = tuple(int(math.floor((vmax[i] - origin[i]) / pitch_mm)) + 2 for i in range(3))
     tri = (verts[faces] - origin) / pitch_mm
     surf = surface_voxels(tri, shape)
-    filled = fill_tubes(ndimage.binary_fill_holes(surf))
+    filled = fill_tubes(fill_cavities(surf))
     return VoxelGrid(filled=frozen_array(filled), surface=frozen_array(surf),
                      origin_mm=frozen_array(origin), pitch_mm=float(pitch_mm), notes=tuple(notes))
