@@ -214,11 +214,15 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
     items = []
     for pid, (blo, bhi, val, n_box) in enumerate(chosen, start=1):
         items.append(_make_primitive(pid, blo, bhi, val, n_box, grid, dims))
-    if mesh is not None:
-        items = split_at_seams(items, grid, mesh)
+    samples = _seam_points(mesh, grid.pitch_mm) if mesh is not None else None
+    if samples is not None:
+        items = split_at_seams(items, grid, samples)
     items, handles, absorbed, noise = _leftovers(filled, items)
     items += [_make_handle(len(items) + 1 + j, h, grid) for j, h in enumerate(handles)]
     items = [replace(p, id=i) for i, p in enumerate(items, start=1)]
+    if mesh is not None:
+        planes = FacePlanes(mesh)
+        items = [refine_box(p, grid, planes) for p in items]
     handle_vox = sum(h[2] for h in handles)
     notes = []
     if absorbed:
@@ -260,7 +264,93 @@ def _seam_points(mesh, pitch: float):
     return out
 
 
-def split_at_seams(items: list, grid: VoxelGrid, mesh, share: float = 0.6) -> list:
+def _clip_area(poly: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    """Area of a 2D polygon (k, 2) clipped to the rectangle [lo, hi] (Sutherland-Hodgman)."""
+    pts = [tuple(p) for p in poly]
+    for axis in (0, 1):
+        for bound, keep_above in ((lo[axis], True), (hi[axis], False)):
+            out = []
+            n = len(pts)
+            for i in range(n):
+                cur, nxt = pts[i], pts[(i + 1) % n]
+                cin = cur[axis] >= bound if keep_above else cur[axis] <= bound
+                nin = nxt[axis] >= bound if keep_above else nxt[axis] <= bound
+                if cin:
+                    out.append(cur)
+                if cin != nin:
+                    t = (bound - cur[axis]) / (nxt[axis] - cur[axis])
+                    out.append((cur[0] + t * (nxt[0] - cur[0]), cur[1] + t * (nxt[1] - cur[1])))
+            pts = out
+            if len(pts) < 3:
+                return 0.0
+    q = np.array(pts)
+    return 0.5 * abs(float(np.dot(q[:, 0], np.roll(q[:, 1], -1)) - np.dot(q[:, 1], np.roll(q[:, 0], -1))))
+
+
+class FacePlanes:
+    """The mesh's axis-aligned triangles by axis and facing: (plane coordinate, 2D corners)."""
+
+    def __init__(self, mesh):
+        v = np.asarray(mesh.vertices_mm)
+        tri = v[np.asarray(mesh.faces)]
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        norm = np.linalg.norm(n, axis=1)
+        self.by = {}
+        for k in range(3):
+            o = [j for j in range(3) if j != k]
+            for sign in (1, -1):
+                sel = (norm > 0) & (sign * n[:, k] > 0.95 * norm)
+                t = tri[sel]
+                self.by[(k, sign)] = (t[:, :, k].mean(axis=1), t[:, :, o],
+                                      t[:, :, o].min(axis=1), t[:, :, o].max(axis=1),
+                                      norm[sel] / 2)
+
+    def area_by_plane(self, k, sign, face, window, lo2, hi2) -> dict:
+        c, t2, bmin, bmax, area = self.by[(k, sign)]
+        sel = (np.abs(c - face) <= window) & np.all(bmax > lo2, axis=1) & np.all(bmin < hi2, axis=1)
+        idx = np.flatnonzero(sel)
+        out: dict = {}
+        for i in idx[:2000]:
+            a = _clip_area(t2[i], lo2, hi2) if area[i] > 1.0 else area[i]
+            if a > 0:
+                key = round(float(c[i]) * 4) / 4
+                out[key] = out.get(key, 0.0) + a
+        return out
+
+
+def refine_box(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float = 1.5) -> Primitive:
+    """Move each face of a primitive's box onto the mesh plane it stands for.
+
+    A voxel box is off by up to a voxel; the mesh's axis-aligned faces are exact.
+    For each face, the plane facing the same way with the most area over the box's
+    footprint, within ``window`` voxels of the face, wins.  A face with no such
+    plane keeps its voxel position.
+    """
+    pitch = grid.pitch_mm
+    lo = grid.to_mm(p.lo)
+    hi = grid.to_mm(p.hi)
+    new_lo, new_hi = lo.copy(), hi.copy()
+    for k in range(3):
+        o = [j for j in range(3) if j != k]
+        lo2 = lo[o] + 0.25 * pitch
+        hi2 = hi[o] - 0.25 * pitch
+        if np.any(hi2 <= lo2):
+            lo2, hi2 = lo[o], hi[o]
+        for high in (False, True):
+            face = hi[k] if high else lo[k]
+            found = planes.area_by_plane(k, 1 if high else -1, face, window * pitch, lo2, hi2)
+            if found:
+                plane = max(found.items(), key=lambda kv: (kv[1], -abs(kv[0] - face)))[0]
+                if high:
+                    new_hi[k] = plane
+                else:
+                    new_lo[k] = plane
+        if new_hi[k] < new_lo[k]:
+            new_lo[k], new_hi[k] = lo[k], hi[k]
+    return replace(p, lo_mm=tuple(float(v) for v in new_lo), hi_mm=tuple(float(v) for v in new_hi))
+
+
+def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6) -> list:
     """Split a panel where the mesh has an internal seam: the end faces of two parts that
     touch edge to edge (two doors side by side, a door above a drawer front) lie in one
     plane right across the panel.  Voxels cannot see such a seam; the mesh's faces can.
@@ -268,7 +358,6 @@ def split_at_seams(items: list, grid: VoxelGrid, mesh, share: float = 0.6) -> li
     guillotine split), so that a seam between two doors does not cut the drawers below.
     """
     pitch = grid.pitch_mm
-    samples = _seam_points(mesh, pitch)
     filled = np.asarray(grid.filled)
 
     def best_seam(lo, hi, t, others):

@@ -129,6 +129,8 @@ class Primitive:
     axis: int = 2  # the thin axis of a panel, the long axis of a stick
     surface_only: bool = False  # thin as one voxel: a zero-thickness panel
     fill: float = 1.0  # voxels / box volume
+    lo_mm: tuple | None = None  # faces refined onto the mesh's planes (kit frame, mm)
+    hi_mm: tuple | None = None
 
     @property
     def size_vox(self) -> tuple[int, int, int]:
@@ -150,6 +152,8 @@ class Primitives:
         raise KeyError(pid)
 
     def box_mm(self, p: Primitive) -> tuple[np.ndarray, np.ndarray]:
+        if p.lo_mm is not None:
+            return np.array(p.lo_mm, dtype=float), np.array(p.hi_mm, dtype=float)
         return self.grid.to_mm(p.lo), self.grid.to_mm(p.hi)
 
 

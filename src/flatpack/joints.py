@@ -1,0 +1,593 @@
+"""Joinery: connectors and their holes, in every part they join (paper section 3.2.1).
+
+For each directed joint (part a butts against part b) the catalogue's joint
+rules (``catalog/connectors.toml``) choose the connectors by the two part names;
+the connector recipe sets their number and positions from the joint's length
+(one dowel per 152.4 mm plus one, at least two, the first 32 mm from the edge;
+two cam locks inside them; System 32 rows for shelf pins and hinge plates...).
+Each connector then makes its holes from one spec, like boxes.py's mating
+edges: a dowel a hole in b's face and a coaxial one in a's end; a cam lock the
+bolt hole in b, the bore in a's end and the housing in a's hidden face; a hinge
+the 35 mm cup in the door and the plate holes in the wall.  Holes are converted
+to each part's own frame; blind holes keep 2 mm of material behind them.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import math
+import tomllib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import __version__
+from .catalog import CATALOG_DIR
+from .config import Config
+from .constants import TOL
+from .errors import InputError
+from .infer import Draft, SizedKit, rule_for
+from .kitmodel import FACE_AXIS, Connector, Diagnostic, Hole, Kit, Part, Step, rigid
+
+log = logging.getLogger(__name__)
+
+ROLE_COLOURS = {
+    "v": "#c9a66b", "hb": "#b58c55", "ht": "#b58c55", "ha": "#d8bc8a", "k": "#8d7a5e",
+    "fdoor": "#6f8fb3", "fdrawer": "#7fa6c9", "fhandle": "#444444", "leg": "#8a5a2b",
+    "wheel": "#333333", "plinth": "#9c7a4a", "top": "#b07d46",
+}
+
+
+@functools.lru_cache(maxsize=1)
+def connector_catalog() -> tuple[dict, list]:
+    path = CATALOG_DIR / "connectors.toml"
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    cons = data.get("connectors", {})
+    rules = data.get("joints", [])
+    for r in rules:
+        for c in r.get("connectors", []):
+            if c not in cons:
+                raise InputError(f"{path}: joint rule {r.get('pairs')} names unknown connector {c!r}")
+        for pair in r.get("pairs", []):
+            if ">" not in pair:
+                raise InputError(f"{path}: joint pair {pair!r} is not 'a>b'")
+    for name, c in cons.items():
+        if c.get("kind") not in ("pin", "cam", "support", "hinge", "screwed"):
+            raise InputError(f"{path}: connectors.{name}.kind {c.get('kind')!r} is unknown")
+    return cons, rules
+
+
+def recipe_for(a_name: str, b_name: str) -> tuple[list[str], str]:
+    _, rules = connector_catalog()
+    for r in rules:
+        for pair in r["pairs"]:
+            pa, pb = pair.split(">")
+            if pa in (a_name, "*") and pb in (b_name, "*"):
+                return list(r.get("connectors", [])), pair
+    return [], ""
+
+
+# ---------------------------------------------------------------- part frames
+
+@dataclass
+class Frame:
+    """A part's frame: columns of ``rot`` are the part axes in the kit frame."""
+
+    rot: np.ndarray
+    origin: np.ndarray
+    size: np.ndarray  # L, W, T in the part frame
+
+    def to_part(self, p) -> np.ndarray:
+        return self.rot.T @ (np.asarray(p, float) - self.origin)
+
+    def dir_to_part(self, d) -> np.ndarray:
+        return self.rot.T @ np.asarray(d, float)
+
+    def to_kit(self, p) -> np.ndarray:
+        return self.rot @ np.asarray(p, float) + self.origin
+
+
+def frame_for(d: Draft, centre: np.ndarray) -> Frame:
+    """Part axes: x the length, y the width, z the thickness (or a stick's/cylinder's
+    length).  A panel's z points into the piece, so its inner face is its top face:
+    the face drilled from, the face its DXF shows."""
+    size = d.hi - d.lo
+    e = np.eye(3)
+    if d.shape == "cylinder" or d.supply in ("solid",) and d.shape != "profile":
+        long_ax = int(np.argmax(size)) if d.name != "wheel" else d.thin_axis
+        z_ax = long_ax
+        rest = [k for k in range(3) if k != z_ax]
+        if d.shape == "cylinder":
+            x_ax = rest[0]
+        else:
+            # a solid stick: x along its length, like a panel
+            x_ax = z_ax
+            z_ax = min(rest, key=lambda k: (size[k], k))
+            rest = [k for k in range(3) if k not in (x_ax, z_ax)]
+    else:
+        z_ax = d.thin_axis
+        rest = [k for k in range(3) if k != z_ax]
+        x_ax = max(rest, key=lambda k: (size[k], -k))
+    zs = 1.0
+    if d.shape != "cylinder":
+        off = centre[z_ax] - (d.lo[z_ax] + d.hi[z_ax]) / 2
+        if abs(off) > 0.1 * max(1e-6, float(np.max(size))) or d.name in ("top", "tabletop"):
+            zs = 1.0 if off > 0 else -1.0
+        if d.name in ("top", "tabletop", "hutch-top"):
+            zs = -1.0  # the underside takes the housings and inserts
+    xdir = e[x_ax]
+    zdir = zs * e[z_ax]
+    ydir = np.cross(zdir, xdir)
+    rot = np.column_stack([xdir, ydir, zdir])
+    L = float(size[x_ax])
+    T = float(size[z_ax])
+    y_ax = int(np.argmax(np.abs(ydir)))
+    W = float(size[y_ax])
+    origin = np.empty(3)
+    for col, length in ((0, L), (1, W), (2, T)):
+        k = int(np.argmax(np.abs(rot[:, col])))
+        origin[k] = d.lo[k] if rot[k, col] > 0 else d.hi[k]
+    return Frame(rot=rot, origin=origin, size=np.array([L, W, T]))
+
+
+# ---------------------------------------------------------------- holes
+
+@dataclass
+class HoleSink:
+    """Holes collected per part key, in the kit frame until converted."""
+
+    frames: dict
+    parts: dict  # key -> Draft
+    holes: dict = field(default_factory=dict)
+    problems: list = field(default_factory=list)
+
+    def add(self, key: str, point_kit, axis_kit, dia: float, depth: float, cid: str,
+            kind: str = "drill", optional: bool = False) -> bool:
+        d = self.parts[key]
+        if d.supply == "purchased":
+            return True  # bought parts come ready
+        fr = self.frames[key]
+        p = fr.to_part(point_kit)
+        ax = fr.dir_to_part(axis_kit)
+        ax = np.round(ax, 9)
+        face = None
+        for name, inward in FACE_AXIS.items():
+            if np.allclose(ax, inward, atol=1e-6):
+                face = name
+                break
+        if face is None:
+            self.problems.append(f"{key}: hole axis {ax.tolist()} is not a face normal")
+            return False
+        k = int(np.argmax(np.abs(ax)))
+        extent = fr.size[k]
+        # snap onto the face plane
+        p[k] = 0.0 if ax[k] > 0 else extent
+        r = dia / 2
+        others = [j for j in range(3) if j != k]
+        for j in others:
+            if p[j] < r + 0.5 - 1e-6 or p[j] > fr.size[j] - r - 0.5 + 1e-6:
+                if optional:
+                    return False
+                self.problems.append(f"{key}: a {dia:g} mm hole of {cid} lies off the {face} face")
+                return False
+        through = depth <= 0 or depth >= extent - TOL.blind_hole_wall_mm
+        if through and depth > 0 and kind != "drill":
+            depth = extent - TOL.blind_hole_wall_mm  # a cup or housing never breaks through
+            through = False
+        if through:
+            depth = extent
+        hole = Hole(face=face, position_mm=tuple(round(float(v), 3) for v in p),
+                    axis=tuple(float(v) + 0.0 for v in ax), diameter_mm=float(dia),
+                    depth_mm=round(float(depth), 3), connector=cid, through=bool(through),
+                    kind=kind)
+        mine = self.holes.setdefault(key, [])
+        for h in mine:
+            if h.face == face and math.dist(h.position_mm, hole.position_mm) < (h.diameter_mm + dia) / 2 + 1.0:
+                if optional:
+                    return False
+                if h.connector != cid or h.diameter_mm != dia:
+                    self.problems.append(f"{key}: holes of {h.connector} and {cid} collide")
+                return False
+        mine.append(hole)
+        return True
+
+
+# ---------------------------------------------------------------- geometry of a joint
+
+def joint_line(a: Draft, b: Draft, axis: int, side: int):
+    """The contact of a's end with b's face: plane coordinate, the line's axis u, its
+    range, the across axis v and its middle."""
+    plane = b.hi[axis] if side > 0 else b.lo[axis]
+    others = [k for k in range(3) if k != axis]
+    rng = {k: (max(a.lo[k], b.lo[k]), min(a.hi[k], b.hi[k])) for k in others}
+    u = max(others, key=lambda k: (rng[k][1] - rng[k][0], -k))
+    v = [k for k in others if k != u][0]
+    return plane, u, rng[u], v, (rng[v][0] + rng[v][1]) / 2, rng[v]
+
+
+def spread(lo: float, hi: float, first: float, spacing: float, min_count: int) -> list[float]:
+    """Positions along a joint: one per ``spacing`` plus one, the ends ``first`` in."""
+    length = hi - lo
+    if length <= 2 * first + 10:
+        return [(lo + hi) / 2]
+    n = max(min_count, 1 + int(length // spacing))
+    if n == 1:
+        return [(lo + hi) / 2]
+    a, b = lo + first, hi - first
+    return [a + (b - a) * i / (n - 1) for i in range(n)]
+
+
+def _point(axis, plane, u, pu, v, pv):
+    p = np.zeros(3)
+    p[axis], p[u], p[v] = plane, pu, pv
+    return p
+
+
+def hidden_face_dir(a: Draft, centre: np.ndarray, thin: int) -> np.ndarray:
+    """The direction (kit frame) of a's face that looks into the piece."""
+    e = np.zeros(3)
+    off = centre[thin] - (a.lo[thin] + a.hi[thin]) / 2
+    e[thin] = 1.0 if off >= 0 else -1.0
+    if a.name in ("top", "tabletop", "fixed-shelf", "hutch-top"):
+        e[thin] = -1.0
+    if a.name == "bottom":
+        e[thin] = 1.0
+    return e
+
+
+class Joiner:
+    def __init__(self, sized: SizedKit, config: Config):
+        self.sized = sized
+        self.config = config
+        self.parts = {d.key: d for d in sized.drafts}
+        los = np.min([d.lo for d in sized.drafts], axis=0)
+        his = np.max([d.hi for d in sized.drafts], axis=0)
+        self.centre = (los + his) / 2
+        self.frames = {d.key: frame_for(d, self.centre) for d in sized.drafts}
+        self.sink = HoleSink(frames=self.frames, parts=self.parts)
+        self.cons, _ = connector_catalog()
+        self.connectors: list[Connector] = []
+        self.by_joint: dict = {}
+        self.diags: list = []
+
+    def new_id(self) -> str:
+        return f"C{len(self.connectors) + 1:02d}"
+
+    def emit(self, ctype, parts, positions, axis, joint, evidence) -> str:
+        cid = self.new_id()
+        self.connectors.append(Connector(
+            id=cid, type=ctype, parts=tuple(parts),
+            positions_mm=tuple(tuple(round(float(x), 3) for x in p) for p in positions),
+            axis=tuple(float(x) + 0.0 for x in axis), joint=joint, evidence=tuple(evidence)))
+        return cid
+
+    # -- connector kinds
+    def pins(self, ctype, a, b, axis, side, skip=()):
+        c = self.cons[ctype]
+        plane, u, (u0, u1), v, vm, _ = joint_line(a, b, axis, side)
+        pos = spread(u0, u1, c["first_mm"], c["spacing_mm"], c["min_count"])
+        pos = [p for p in pos if all(abs(p - s) > 12 for s in skip)]
+        into_b = np.zeros(3)
+        into_b[axis] = -float(side)
+        cid = self.new_id()
+        pts = []
+        for pu in pos:
+            p = _point(axis, plane, u, pu, v, vm)
+            ok_b = self.sink.add(b.key, p, into_b, c["diameter_mm"], c["depth_face_mm"], cid)
+            ok_a = self.sink.add(a.key, p, -into_b, c.get("end_diameter_mm", c["diameter_mm"]),
+                                 c["depth_end_mm"], cid)
+            if ok_a and ok_b:
+                pts.append(p)
+        if not pts:
+            return None, []
+        length = u1 - u0
+        ev = [f"{len(pts)} x {ctype} over a {length:.0f} mm joint: one per "
+              f"{c['spacing_mm']:g} mm plus one, at least {c['min_count']} ({c.get('source', '')})"]
+        self.emit(ctype, (b.key, a.key), pts, -into_b, f"{a.name}-{b.name}", ev)
+        return cid, pos
+
+    def cams(self, ctype, a, b, axis, side):
+        c = self.cons[ctype]
+        plane, u, (u0, u1), v, vm, _ = joint_line(a, b, axis, side)
+        length = u1 - u0
+        if length < 100:
+            return None, []
+        n = 2 + (1 if length > c["extra_above_mm"] else 0)
+        first = min(c["first_mm"], length / 4)
+        pos = spread(u0, u1, first, max(1.0, (length - 2 * first) / max(1, n - 1)) - 1e-6, n)
+        pos = pos[:n] if len(pos) >= n else pos
+        into_b = np.zeros(3)
+        into_b[axis] = -float(side)
+        thin_a = a.thin_axis
+        hide = hidden_face_dir(a, self.centre, thin_a)
+        cid = self.new_id()
+        pts = []
+        for pu in pos:
+            p = _point(axis, plane, u, pu, v, vm)
+            ok = self.sink.add(b.key, p, into_b, c["bolt_diameter_mm"], c["bolt_depth_mm"], cid)
+            ok &= self.sink.add(a.key, p, -into_b, c["bore_diameter_mm"], c["bore_depth_mm"], cid)
+            hp = p - into_b * c["housing_setback_mm"]
+            hp[thin_a] = a.hi[thin_a] if hide[thin_a] > 0 else a.lo[thin_a]
+            ok &= self.sink.add(a.key, hp, -hide, c["housing_diameter_mm"], c["housing_depth_mm"],
+                                cid, kind="housing")
+            if ok:
+                pts.append(p)
+        if not pts:
+            return None, []
+        ev = [f"{len(pts)} x {ctype}: two centres equidistant from the edges, another on a joint "
+              f"over {c['extra_above_mm']:g} mm ({c.get('source', '')})"]
+        self.emit(ctype, (b.key, a.key), pts, -into_b, f"{a.name}-{b.name}", ev)
+        return cid, pos
+
+    def shelf_pins(self, ctype, a, b, axis, side):
+        """a (a shelf) rests on pins in b (a wall): two System 32 columns, spare holes."""
+        c = self.cons[ctype]
+        plane, u, (u0, u1), v, vm, (v0, v1) = joint_line(a, b, axis, side)
+        if u != 1:  # the columns run front to back in the wall
+            u, v = v, u
+            (u0, u1), (v0, v1) = (v0, v1), (u0, u1)
+        z_pin = a.lo[2] - c["below_mm"]
+        wall_front, wall_back = b.lo[1], b.hi[1]
+        cols = [wall_front + c["setback_mm"], wall_back - c["setback_mm"]]
+        into_b = np.zeros(3)
+        into_b[axis] = -float(side)
+        cid = self.new_id()
+        pts = []
+        for y in cols:
+            p = np.zeros(3)
+            p[axis], p[1], p[2] = plane, y, z_pin
+            if self.sink.add(b.key, p, into_b, c["diameter_mm"], c["depth_mm"], cid):
+                pts.append(p)
+            for k in range(1, c["extra_rows"] + 1):
+                for dz in (k * c["pitch_mm"], -k * c["pitch_mm"]):
+                    q = p.copy()
+                    q[2] = z_pin + dz
+                    if b.lo[2] + 40 < q[2] < b.hi[2] - 40:
+                        self.sink.add(b.key, q, into_b, c["diameter_mm"], c["depth_mm"], cid,
+                                      optional=True)
+        if not pts:
+            return None, []
+        ev = [f"{len(pts)} x {ctype} on System 32 columns {c['setback_mm']:g} mm from the edges, "
+              f"{c['extra_rows']} spare holes each way at {c['pitch_mm']:g} mm ({c.get('source', '')})"]
+        self.emit(ctype, (b.key, a.key), pts, -into_b, f"{a.name}-{b.name}", ev)
+        return cid, []
+
+    def hinges(self, ctype, door, wall):
+        c = self.cons[ctype]
+        h = float(door.hi[2] - door.lo[2])
+        n = 2 + sum(1 for lim in c["heights_mm"] if h > lim)
+        zs = spread(door.lo[2], door.hi[2], c["end_mm"], 1e9, 2) if n == 2 else \
+            [door.lo[2] + c["end_mm"] + (h - 2 * c["end_mm"]) * i / (n - 1) for i in range(n)]
+        left = wall.centre[0] < door.centre[0] if door.hinge == "" else door.hinge == "left"
+        edge_x = door.lo[0] if left else door.hi[0]
+        cup_x = edge_x + (c["cup_edge_mm"] if left else -c["cup_edge_mm"])
+        back_y = door.hi[1]
+        inner_x = wall.hi[0] if wall.centre[0] < door.centre[0] else wall.lo[0]
+        into_wall = np.array([-1.0 if wall.centre[0] < door.centre[0] else 1.0, 0, 0])
+        plate_y = wall.lo[1] + c["plate_setback_mm"]
+        cid = self.new_id()
+        pts = []
+        for z in zs:
+            cup = np.array([cup_x, back_y, z])
+            ok = self.sink.add(door.key, cup, np.array([0, -1.0, 0]), c["cup_diameter_mm"],
+                               c["cup_depth_mm"], cid, kind="cup")
+            for dz in (-c["plate_spacing_mm"] / 2, c["plate_spacing_mm"] / 2):
+                q = np.array([inner_x, plate_y, z + dz])
+                ok &= self.sink.add(wall.key, q, into_wall, c["plate_diameter_mm"],
+                                    c["plate_depth_mm"], cid)
+            if ok:
+                pts.append(cup)
+        if not pts:
+            return None, []
+        ev = [f"{len(pts)} hinges for a door {h:.0f} mm high (Blum chart: 2 to 5 with the height), "
+              f"{c['end_mm']:g} mm from its ends ({c.get('source', '')})"]
+        self.emit(ctype, (wall.key, door.key), pts, (0.0, 1.0, 0.0), "door-hinge", ev)
+        return cid, []
+
+    def screwed(self, ctype, a, b, axis, side):
+        """A bought part a screwed onto b: a pattern of pilots in b's face."""
+        c = self.cons[ctype]
+        plane, u, (u0, u1), v, vm, (v0, v1) = joint_line(a, b, axis, side)
+        into_b = np.zeros(3)
+        into_b[axis] = -float(side)
+        um = (u0 + u1) / 2
+        pat = c.get("pattern_mm", 0.0)
+        n = c.get("count", 2)
+        if a.name == "slide":
+            pts_uv = [(p, vm) for p in spread(u0, u1, c.get("setback_mm", 37.0), 1e9, 2)]
+            pts_uv.insert(1, ((u0 + u1) / 2, vm))
+        elif a.name == "handle":
+            span = min(pat, max(0.0, (u1 - u0) - 20))
+            pts_uv = [(um - span / 2, vm), (um + span / 2, vm)] if span > 10 else [(um, vm)]
+        else:
+            half = min(pat / 2, (u1 - u0) / 2 - 6, (v1 - v0) / 2 - 6)
+            half = max(half, 0.0)
+            pts_uv = [(um + su * half, vm + sv * half) for su in (-1, 1) for sv in (-1, 1)][:n]
+        cid = self.new_id()
+        pts = []
+        for pu, pv in pts_uv:
+            p = _point(axis, plane, u, pu, v, pv)
+            if self.sink.add(b.key, p, into_b, c["diameter_mm"], c["depth_mm"], cid):
+                pts.append(p)
+        if not pts:
+            return None, []
+        self.emit(ctype, (b.key, a.key), pts, -into_b, f"{a.name}-{b.name}",
+                  [f"{len(pts)} x {ctype} ({c.get('source', '')})"])
+        return cid, []
+
+    # -- the joints
+    def run(self):
+        done_hinges = set()
+        for j in self.sized.joints:
+            a, b = self.parts[j.a], self.parts[j.b]
+            a_name = "fixed-shelf" if a.name == "fixed-shelf" else a.name
+            if a.name == "door" and b.name in ("side", "divider"):
+                if a.key in done_hinges or not self._hinge_wall(a, b):
+                    continue
+                done_hinges.add(a.key)
+                cid, _ = self.hinges("hinge-35-110", a, b)
+                self.by_joint[(j.a, j.b)] = [cid] if cid else []
+                continue
+            names, pair = recipe_for(a_name, b.name)
+            made = []
+            skip = []
+            for ctype in sorted(names, key=lambda n: self.cons[n]["kind"] != "cam"):
+                kind = self.cons[ctype]["kind"]
+                if kind == "cam":
+                    cid, pos = self.cams(ctype, a, b, j.axis, j.side)
+                    skip += pos
+                elif kind == "pin":
+                    if a.supply == "purchased" and ctype == "hanger-bolt-m8":
+                        cid, _ = self.screwed("plate-screw-4x16", a, b, j.axis, j.side)
+                    else:
+                        cid, _ = self.pins(ctype, a, b, j.axis, j.side, skip)
+                elif kind == "support":
+                    cid, _ = self.shelf_pins(ctype, a, b, j.axis, j.side)
+                elif kind == "screwed":
+                    cid, _ = self.screwed(ctype, a, b, j.axis, j.side)
+                else:
+                    cid = None
+                if cid:
+                    made.append(cid)
+            self.by_joint[(j.a, j.b)] = made
+        for p in self.sink.problems:
+            self.diags.append({"code": "W301", "stage": "joints", "message": p, "parts": []})
+
+    def _hinge_wall(self, door: Draft, wall: Draft) -> bool:
+        """The wall on the door's hinge side."""
+        if door.hinge == "left":
+            return wall.centre[0] <= door.lo[0] + 0.25 * (door.hi[0] - door.lo[0])
+        if door.hinge == "right":
+            return wall.centre[0] >= door.hi[0] - 0.25 * (door.hi[0] - door.lo[0])
+        return True
+
+
+# ---------------------------------------------------------------- the kit
+
+def _labels(drafts: list[Draft]) -> dict:
+    """'A1-side-left': the group letter, a number within the group, the name, which one."""
+    order = sorted(drafts, key=lambda d: (rule_for(d.name).get("group", "X"), -d.centre[2],
+                                          d.centre[0], d.centre[1], d.key))
+    counts: dict = {}
+    out = {}
+    for d in order:
+        g = rule_for(d.name).get("group", "X")
+        counts[g] = counts.get(g, 0) + 1
+        label = f"{g}{counts[g]}-{d.name}" + (f"-{d.qualifier}" if d.qualifier else "")
+        out[d.key] = label
+    return out
+
+
+def _banding(d: Draft, fr: Frame, centre) -> tuple[str, ...]:
+    rules = d.banding
+    if not rules or d.supply != "sheet":
+        return ()
+    if "all" in rules:
+        return ("back", "front", "left", "right")
+    out = []
+    if "visible" in rules:
+        # the edge that faces the front of the piece (-Y in the kit frame)
+        for face, inward in FACE_AXIS.items():
+            if face in ("top", "bottom"):
+                continue
+            normal_kit = -(fr.rot @ np.array(inward))
+            if normal_kit[1] < -0.9:
+                out.append(face)
+    return tuple(sorted(out))
+
+
+def _cut_size(size, banding, band_mm):
+    L, W, T = size
+    dl = band_mm * sum(1 for f in banding if f in ("left", "right"))
+    dw = band_mm * sum(1 for f in banding if f in ("front", "back"))
+    return (round(L - dl, 3), round(W - dw, 3), T)
+
+
+def join(sized: SizedKit, config: Config, *, name: str, source: dict) -> Kit:
+    j = Joiner(sized, config)
+    j.run()
+    labels = _labels(sized.drafts)
+    order = sorted(sized.drafts, key=lambda d: labels[d.key])
+    pid = {d.key: f"P{i:02d}" for i, d in enumerate(order, start=1)}
+    parts = []
+    for d in order:
+        fr = j.frames[d.key]
+        size = tuple(round(float(v), 3) for v in fr.size)
+        mat = config.materials.get(d.material)
+        band = _banding(d, fr, j.centre)
+        cut = _cut_size(size, band, mat.edge_band_mm if mat else 0.0) if d.supply == "sheet" else size
+        grain = "none"
+        if mat is not None and mat.grain:
+            grain = "length"
+        holes = sorted(j.sink.holes.get(d.key, []), key=lambda h: (h.face, h.position_mm, h.connector))
+        holes = [h.__class__(**{**h.__dict__, "connector": h.connector}) for h in holes]
+        shape = "cylinder" if d.shape == "cylinder" else ("profile" if d.outline else "panel")
+        parts.append(Part(
+            id=pid[d.key], label=labels[d.key], role=d.role, name=d.name, shape=shape,
+            supply=d.supply, size_mm=size, cut_size_mm=cut, material=d.material,
+            thickness_mm=round(float(size[2]), 3), transform=rigid(fr.rot, fr.origin),
+            grain=grain, edge_banding=band, holes=tuple(holes), completed=d.completed,
+            primitives=tuple(d.primitives), outline=d.outline, evidence=tuple(d.evidence),
+            colour=(mat.colour if mat else ROLE_COLOURS.get(d.role, "#999999"))))
+    # connectors refer to part ids
+    conns = []
+    for c in j.connectors:
+        conns.append(Connector(id=c.id, type=c.type, parts=tuple(pid[k] for k in c.parts),
+                               positions_mm=c.positions_mm, axis=c.axis, joint=c.joint,
+                               evidence=c.evidence))
+    steps = _steps(sized, j, pid, labels)
+    diags = [Diagnostic(**d) for d in sized.diagnostics + j.diags]
+    used = sorted({p.material for p in parts if p.material in config.materials})
+    return Kit(name=name, object_type=sized.object_type, source=source, grammar=sized.grammar,
+               parts=tuple(parts), connectors=tuple(conns), steps=tuple(steps),
+               diagnostics=tuple(diags),
+               materials={m: config.material(m).to_json() for m in used},
+               tool_version=__version__)
+
+
+def _steps(sized: SizedKit, j: Joiner, pid: dict, labels: dict) -> list[Step]:
+    """Assembly steps from the derivation: each step's parts, and the connectors that
+    join them to what is already there or to each other."""
+    placed: set = set()
+    out = []
+    conn_parts = [(c.id, set(c.parts)) for c in j.connectors]
+    used: set = set()
+    for n, keys in enumerate(sized.steps, start=1):
+        new = set(keys)
+        here = placed | new
+        cids = [cid for cid, ps in conn_parts if cid not in used and ps <= here and ps & new]
+        used.update(cids)
+        names = []
+        for k in keys:
+            nm = j.parts[k].name
+            if nm not in names:
+                names.append(nm)
+        title = _title(names, n == 1)
+        direction = _direction([j.parts[k] for k in keys], j.centre)
+        out.append(Step(n=n, title=title, parts=tuple(pid[k] for k in keys),
+                        connectors=tuple(cids), direction=direction))
+        placed |= new
+    left = [cid for cid, _ in conn_parts if cid not in used]
+    if left and out:
+        last = out[-1]
+        out[-1] = Step(n=last.n, title=last.title, parts=last.parts,
+                       connectors=last.connectors + tuple(left), direction=last.direction)
+    return out
+
+
+def _title(names: list[str], first: bool) -> str:
+    words = ", ".join(n.replace("-", " ") for n in names)
+    return f"Assemble the {words}" if first else f"Add the {words}"
+
+
+def _direction(ds: list[Draft], centre) -> tuple[float, float, float]:
+    """How the step's parts go in: towards the piece from where they sit."""
+    c = np.mean([d.centre for d in ds], axis=0)
+    v = centre - c
+    k = int(np.argmax(np.abs(v)))
+    out = [0.0, 0.0, 0.0]
+    out[k] = 1.0 if v[k] >= 0 else -1.0
+    if abs(v[k]) < 1e-6:
+        out = [0.0, 0.0, -1.0]
+    return tuple(out)

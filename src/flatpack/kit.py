@@ -1,0 +1,83 @@
+"""``flatpack kit``: every stage, then every file, written atomically into OUT."""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from .errors import ParseError
+
+log = logging.getLogger(__name__)
+
+
+def build_kit(model: str, options, config, *, material=None, timer=None, nest_opts=None,
+              nest_parts: bool = True):
+    """Analysis, expert rules, joinery and nesting: the Kit in memory (no files)."""
+    from .infer import infer
+    from .joints import join
+    from .pipeline import Timer, analyse, source_block
+
+    timer = timer or Timer()
+    analysis = analyse(model, options, timer)
+    parse = analysis.parse
+    if not parse.ok:
+        detail = f"nearest rule: {parse.nearest}" if parse.nearest else ""
+        tried = "; ".join(f"{g}: {r}" for g, ok, r in parse.tried if not ok) if len(parse.tried) > 1 else ""
+        raise ParseError(f"no derivation as {options.furniture_type if options.furniture_type != 'auto' else 'any known furniture type'}: {parse.reason}",
+                         details="\n".join(x for x in (detail, tried) if x), stage="parse")
+    with timer.stage("infer"):
+        sized = infer(analysis, config, material)
+    with timer.stage("joints"):
+        kit = join(sized, config, name=Path(model).stem, source=source_block(analysis.placed))
+    if nest_parts:
+        from .nest import nest
+        with timer.stage("nest"):
+            sheets = nest(kit, config, **(nest_opts or {}))
+        kit = replace(kit, sheets=tuple(sheets))
+    return analysis, kit
+
+
+def run_kit(args, options) -> int:
+    from .config import load_config
+    from .outdir import OutDir, safe_name
+    from .pipeline import Timer
+
+    t0 = time.perf_counter()
+    config = load_config(args.config)
+    if config.limits:
+        options = replace(options, max_faces=int(config.limits.get("max_faces", options.max_faces)),
+                          max_voxels=int(config.limits.get("max_voxels", options.max_voxels)))
+    timer = Timer()
+    nest_opts = {"kerf_mm": args.kerf_mm, "trim_mm": args.trim_mm, "mode": args.nest}
+    analysis, kit = build_kit(args.model, options, config, material=args.material, timer=timer,
+                              nest_opts=nest_opts, nest_parts=not args.no_nest)
+    out = Path(args.out) if args.out else Path("out") / safe_name(Path(args.model).stem, "model")
+    from . import export_csv, export_dxf, export_step
+    with OutDir(out) as od:
+        od.write_json("kit.json", kit.to_json())
+        with timer.stage("step"):
+            export_step.export(kit, od)
+        with timer.stage("dxf"):
+            export_dxf.export(kit, config, od)
+        with timer.stage("csv"):
+            export_csv.export(kit, od)
+        if not args.no_pdf:
+            from . import booklet
+            with timer.stage("booklet"):
+                booklet.write(kit, config, od, paper=args.paper)
+        timings = {k: round(v, 4) for k, v in timer.seconds.items()}
+        timings["total"] = round(time.perf_counter() - t0, 4)
+        od.write_json("timings.json", {"seconds": timings})
+    s = kit.summary()
+    log.info("%s: %d parts, %d connectors (%d items), %d steps, %d sheets -> %s",
+             Path(args.model).name, s["parts"], s["connectors"], s["hardware_items"], s["steps"],
+             s["sheets"], out)
+    for d in kit.diagnostics:
+        log.info("  %s %s", d.code, d.message)
+    if args.json:
+        print(json.dumps(s, sort_keys=True), file=sys.stdout)
+    return 0
