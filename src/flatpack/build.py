@@ -318,7 +318,7 @@ def placed_solid(part: Part) -> Solid:
     part's label, with topology of its own (never shared with another placed part)."""
     import copy
 
-    solid = part_solid(part).solid()
+    solid = copy.deepcopy(part_solid(part).solid())  # BRepBuilderAPI_Copy: a new TShape
     placed = solid.moved(kit_location(part))
     placed.label = part.label
     return placed
