@@ -10,6 +10,7 @@ the pages with reportlab.  Layout, styles and every word live in
     from flatpack.booklet import write
     n_pages = write(kit, config, od)                 # OUT/booklet.pdf, A4 or config's paper
     pages = build_pages(kit, load_template())        # the page model alone
+    pdf = render_pdf(pages, load_template())         # bytes
 """
 
 from __future__ import annotations
@@ -18,11 +19,13 @@ import logging
 import time
 from pathlib import Path
 
-from .model import Page, build_pages as _build_pages, page_plan
+from .model import Page, page_plan
+from .model import build_pages as _build_pages
+from .render import render_pdf
 from .template import Template, TemplateError, load_template
 
 __all__ = ["Page", "Template", "TemplateError", "build_pages", "load_template", "page_plan",
-           "render", "write"]
+           "render_pdf", "write"]
 
 log = logging.getLogger(__name__)
 PAPERS = ("a4", "letter")
@@ -31,13 +34,6 @@ PAPERS = ("a4", "letter")
 def build_pages(kit, template: Template | None = None, paper: str = "a4") -> list[Page]:
     """The booklet of ``kit`` as a list of pages (the default template when None)."""
     return _build_pages(kit, template if template is not None else load_template(), paper)
-
-
-def render(pages: list[Page], template: Template, *, title: str = "", subject: str = "") -> bytes:
-    """The pages as PDF bytes."""
-    from .render import render_pdf
-
-    return render_pdf(pages, template, title=title, subject=subject)
 
 
 def write(kit, config, od, paper: str | None = None,
@@ -58,7 +54,7 @@ def write(kit, config, od, paper: str | None = None,
         template = load_template(template)
     pages = _build_pages(kit, template, paper)
     w = template.words
-    data = render(pages, template, title=w.doc_title.format(name=kit.name),
+    data = render_pdf(pages, template, title=w.doc_title.format(name=kit.name),
                   subject=w.doc_subject.format(name=kit.name))
     od.write_bytes("booklet.pdf", data)
     log.info("booklet.pdf: %d pages, %d bytes, %.2f s", len(pages), len(data),

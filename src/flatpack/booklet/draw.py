@@ -15,6 +15,7 @@ onto a page.
 
 from __future__ import annotations
 
+import functools
 import heapq
 import math
 from dataclasses import dataclass, field
@@ -134,8 +135,9 @@ class Drawing:
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         return (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
 
-    def visible_point(self, key: str) -> np.ndarray | None:
-        """The first label candidate of ``key`` that no later-painted shape covers."""
+    def visible_point(self, key: str) -> tuple[np.ndarray, bool] | None:
+        """The first label candidate of ``key`` that no later-painted shape covers, and True;
+        the best candidate and False when the solid is hidden altogether."""
         cands = self.anchors.get(key, [])
         if not cands:
             return None
@@ -143,8 +145,8 @@ class Drawing:
         later = [s for s in self.shapes[last + 1:] if s.kind == "face" and s.key != key]
         for p in cands:
             if not any(_inside(p, s.points) for s in later):
-                return p
-        return cands[0]
+                return p, True
+        return cands[0], False
 
 
 def _inside(p, poly: np.ndarray) -> bool:
@@ -194,20 +196,23 @@ _OPPOSITE = {"top": "bottom", "bottom": "top", "front": "back", "back": "front",
              "left": "right", "right": "left"}
 
 
-def _tangents(axis) -> tuple[np.ndarray, np.ndarray]:
+@functools.lru_cache(maxsize=256)
+def _ring(axis: tuple[float, float, float], n: int) -> np.ndarray:
+    """(n, 3) unit circle about ``axis``."""
     a = np.asarray(axis, dtype=float)
     a = a / (np.linalg.norm(a) or 1.0)
     helper = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
     u = np.cross(a, helper)
     u /= np.linalg.norm(u)
-    return u, np.cross(a, u)
+    v = np.cross(a, u)
+    t = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
+    ring = np.outer(np.cos(t), u) + np.outer(np.sin(t), v)
+    ring.flags.writeable = False
+    return ring
 
 
 def _circle3(centre, axis, radius: float, n: int) -> np.ndarray:
-    u, v = _tangents(axis)
-    t = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
-    return np.asarray(centre, dtype=float) + radius * (np.outer(np.cos(t), u)
-                                                       + np.outer(np.sin(t), v))
+    return np.asarray(centre, dtype=float) + radius * _ring(tuple(float(x) for x in axis), n)
 
 
 def _hole_circles(part: Part, face: str, n: int):
@@ -226,14 +231,15 @@ def _hole_circles(part: Part, face: str, n: int):
     return out
 
 
+_SAMPLES = sorted(((a, b) for a in (0.1, 0.3, 0.5, 0.7, 0.9) for b in (0.1, 0.3, 0.5, 0.7, 0.9)),
+                  key=lambda st: ((st[0] - 0.5) ** 2 + (st[1] - 0.5) ** 2, st))
+
+
 def _face_samples(quad3: np.ndarray) -> list[np.ndarray]:
-    """Points inside a quad (kit mm), the centre first, for label anchors."""
+    """Points inside a quad (kit mm), nearest its centre first, for label anchors."""
     a, b, c, d = quad3
-    out = []
-    for s, t in ((0.5, 0.5), (0.3, 0.5), (0.7, 0.5), (0.5, 0.3), (0.5, 0.7),
-                 (0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)):
-        out.append((1 - s) * (1 - t) * a + s * (1 - t) * b + s * t * c + (1 - s) * t * d)
-    return out
+    return [(1 - s) * (1 - t) * a + s * (1 - t) * b + s * t * c + (1 - s) * t * d
+            for s, t in _SAMPLES]
 
 
 def _hull(pts: np.ndarray) -> np.ndarray:
@@ -296,7 +302,7 @@ def _solid_shapes(s: Solid, cam: Camera, sh: Shading) -> tuple[list[Shape2D], li
         if area < 0:
             poly = poly[::-1]
         walls = []
-        for a, b in zip(poly, np.roll(poly, -1, axis=0)):
+        for a, b in zip(poly, np.roll(poly, -1, axis=0), strict=True):
             e = b - a
             if np.linalg.norm(e) < 1e-9:
                 continue
@@ -423,3 +429,34 @@ def box_half_extent(s: Solid, direction) -> float:
     e = np.asarray(direction, dtype=float)
     p = s.corners() @ e
     return float((p.max() - p.min()) / 2)
+
+
+def hidden(points, solids: list[Solid], cam: Camera, eps_mm: float = 0.3) -> np.ndarray:
+    """(n,) bool: which kit points (n, 3) a solid hides from the camera (or holds inside).
+
+    A ray from each point towards the camera is tested against every solid's box
+    (slab test in the part frame, the box shrunk by ``eps_mm`` so that a point on a
+    surface stays visible).  Used for hardware, which is not part of the painting.
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    out = np.zeros(len(pts), dtype=bool)
+    for s in solids:
+        rot, t = s.matrix[:3, :3], s.matrix[:3, 3]
+        size = np.asarray(s.part.size_mm, dtype=float)
+        lo, hi = np.full(3, eps_mm), size - eps_mm
+        if np.any(hi <= lo):
+            continue
+        o = (pts - t) @ rot  # part frame
+        dl = rot.T @ cam.c
+        t_in = np.full(len(pts), -np.inf)
+        t_out = np.full(len(pts), np.inf)
+        for k in range(3):
+            if abs(dl[k]) < 1e-12:
+                inside = (o[:, k] > lo[k]) & (o[:, k] < hi[k])
+                t_in = np.where(inside, t_in, np.inf)
+                continue
+            a, b = (lo[k] - o[:, k]) / dl[k], (hi[k] - o[:, k]) / dl[k]
+            t_in = np.maximum(t_in, np.minimum(a, b))
+            t_out = np.minimum(t_out, np.maximum(a, b))
+        out |= (t_out > t_in) & (t_out > 0)
+    return out

@@ -9,6 +9,7 @@ measures text with the same metrics the renderer draws it with.
 from __future__ import annotations
 
 import functools
+import zlib
 from pathlib import Path
 
 from .template import TemplateError
@@ -33,12 +34,13 @@ def font_file(name: str, base: Path | None = None) -> Path:
     return p
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _register(path: str) -> str:
     from reportlab.pdfbase import pdfmetrics
-    from reportlab.pdfbase.ttfonts import TTFont, TTFError
+    from reportlab.pdfbase.ttfonts import TTFError, TTFont
 
-    name = "FP-" + Path(path).stem
+    # unique per file (two fonts may share a file name); the name never reaches the PDF
+    name = f"FP-{Path(path).stem}-{zlib.crc32(path.encode()):08x}"
     if name not in pdfmetrics.getRegisteredFontNames():
         try:
             pdfmetrics.registerFont(TTFont(name, path))

@@ -65,9 +65,14 @@ FAMILIES = (  # (family, prefixes), first match wins
 
 
 def family(type_name: str) -> str:
+    """The drawing family of a type: by its prefix, else by any word in it (plate-screw-4x16)."""
     t = type_name.lower()
     for fam, prefixes in FAMILIES:
         if any(t.startswith(p) for p in prefixes):
+            return fam
+    words = set(t.split("-"))
+    for fam, prefixes in FAMILIES:
+        if words & set(prefixes):
             return fam
     return "other"
 
@@ -172,7 +177,7 @@ def _hinge(n):
     D = n[0] if n else 35.0
     r = D / 2
     cx, cy = r + 1.0, r + 6.0
-    shapes = [GlyphShape("metal", _rect(cx, cy - 7.0, cx + r + 40.0, cy + 7.0)),
+    shapes = [GlyphShape("metal", _rect(cx, cy - 7.0, cx + r + 33.0, cy + 7.0)),
               GlyphShape("metal", _rounded(cx + r + 26.0, cy - 18.0, cx + r + 38.0, cy + 18.0, 3)),
               GlyphShape("metal", _rounded(cx - 0.3 * D, cy - r - 5.5, cx + 0.3 * D,
                                            cy + r + 5.5, 3)),

@@ -31,11 +31,12 @@ import numpy as np
 
 from ..kitmodel import Kit, Part, Sheet, Step
 from . import hardware as hw
-from .draw import Camera, Drawing, Look, Shading, Solid, box_half_extent, draw_solids
+from .draw import Camera, Drawing, Look, Shading, Solid, box_half_extent, draw_solids, hidden
 from .fonts import PT_MM, Fonts
 from .template import Style, Template
 
-NICE_SCALES = (1, 2, 2.5, 4, 5, 10, 15, 20, 25, 40, 50, 75, 100, 150, 200)
+NICE_SCALES = (1, 1.5, 2, 2.5, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30, 40, 50, 60, 80, 100,
+               150, 200)
 DEFAULT_PART_FILL = "#dcc7a1"
 
 
@@ -151,7 +152,8 @@ def fit_box(bbox, rect: Rect, max_scale: float | None = None) -> Fit:
 
 
 def _pts(arr) -> tuple[tuple[float, float], ...]:
-    return tuple((round(float(x), 3), round(float(y), 3)) for x, y in np.asarray(arr).reshape(-1, 2))
+    a = np.round(np.asarray(arr, dtype=float).reshape(-1, 2), 3) + 0.0  # + 0.0: no -0.0
+    return tuple(map(tuple, a.tolist()))
 
 
 def _rect_pts(r: Rect):
@@ -178,8 +180,8 @@ class _Ctx:
         self.shading = Shading(t.view.light, t.view.ambient, t.view.hole_segments,
                                t.view.cylinder_segments)
         self.ids = {p.id for p in kit.parts}
-        size = kit.size_mm() if kit.parts else (1.0, 1.0, 1.0)
-        self.extent = max(max(size), 1.0)
+        self.kit_size = np.maximum(kit.size_mm() if kit.parts else (1.0, 1.0, 1.0), 1.0)
+        self.extent = float(self.kit_size.max())
 
     # text
     def text(self, pos, s: str, role: str, anchor: str = "start", angle: float = 0.0,
@@ -270,13 +272,20 @@ class _Ctx:
 
 
 def _drawing_elements(d: Drawing, fit: Fit) -> list[Group]:
+    """The drawing's shapes on the page, grouped by solid.  Holes that come out small on
+    the page keep fewer of their polygon's points (a 1 mm hole needs no 24-gon)."""
     out, cur, key = [], [], None
     for s in d.shapes:
         if s.key != key and cur:
             out.append(Group("part", key, tuple(cur)))
             cur = []
         key = s.key
-        cur.append(Poly(_pts(fit(s.points)), Style(s.stroke, s.fill, s.width_pt), s.closed))
+        pts = fit(s.points)
+        if s.kind == "hole" and len(pts) >= 16:
+            size = float(np.ptp(pts, axis=0).max())
+            step = 4 if size < 1.5 else 2 if size < 5.0 else 1
+            pts = pts[::step]
+        cur.append(Poly(_pts(pts), Style(s.stroke, s.fill, s.width_pt), s.closed))
     if cur:
         out.append(Group("part", key, tuple(cur)))
     return out
@@ -330,7 +339,8 @@ def _arrow(ctx: _Ctx, a, b, style: Style, head_mm: float, ref: str = "") -> Grou
 def _place_labels(ctx: _Ctx, items, draw_rect: Rect, frame: Rect, role: str = "label") -> list:
     """Boundary labels: text boxes in columns left and right of the drawing, leaders to anchors.
 
-    items: (key, text, anchor page point).  Each side is spaced top-down so boxes never overlap.
+    items: (key, text, anchor page point, visible).  Each side is spaced top-down so boxes
+    never overlap; the leader to a part hidden behind others is dashed.
     """
     out = []
     if not items:
@@ -340,11 +350,12 @@ def _place_labels(ctx: _Ctx, items, draw_rect: Rect, frame: Rect, role: str = "l
     hbox = ts.size_pt * PT_MM + 2.2
     gap = 1.4
     leader, box = ctx.style("leader"), ctx.style("label_box")
+    hidden_leader = ctx.style("hidden_leader")
     for side in ("left", "right"):
         group = [it for it in items if (it[2][0] < mid) == (side == "left")]
         group.sort(key=lambda it: -it[2][1])
         ys, prev = [], frame.top - hbox / 2
-        for _, _, a in group:
+        for _, _, a, _ in group:
             y = min(a[1], prev)
             ys.append(y)
             prev = y - hbox - gap
@@ -352,7 +363,7 @@ def _place_labels(ctx: _Ctx, items, draw_rect: Rect, frame: Rect, role: str = "l
         for k in range(len(ys) - 1, -1, -1):  # push up what fell off the bottom
             floor = lowest if k == len(ys) - 1 else ys[k + 1] + hbox + gap
             ys[k] = max(ys[k], floor)
-        for (key, text, a), y in zip(group, ys):
+        for (key, text, a, seen), y in zip(group, ys, strict=True):
             size = ctx.fit_size(text, role, max(draw_rect.x - frame.x, frame.right - draw_rect.right)
                                 - 4.0)
             tw = ctx.width(text, role, size)
@@ -366,7 +377,7 @@ def _place_labels(ctx: _Ctx, items, draw_rect: Rect, frame: Rect, role: str = "l
                 edge = bx0
             r = Rect(bx0, y - hbox / 2, bx1 - bx0, hbox)
             out.append(Group("label", key, (
-                Poly(_pts([(edge, y), a]), leader, closed=False),
+                Poly(_pts([(edge, y), a]), leader if seen else hidden_leader, closed=False),
                 Circle((round(a[0], 3), round(a[1], 3)), 0.55,
                        Style(leader.stroke, leader.stroke or "#000000", 0.1)),
                 Poly(_rect_pts(r), box),
@@ -482,9 +493,15 @@ def _exploded(ctx: _Ctx) -> Page:
         centre = np.zeros(3)
     solids = []
     f = ctx.t.view.exploded_factor
+    half = np.maximum((hi - lo) / 2, 1.0) if kit.parts else np.ones(3)
     for p in kit.parts:
         lo_p, hi_p = p.box_kit()
-        off = f * ((lo_p + hi_p) / 2 - centre)
+        # how far out the part sits on each axis (-1 .. 1); it moves out along the axis where
+        # it is farthest out, by the square of that: outer parts move most, inner ones stay
+        rel = np.clip(((lo_p + hi_p) / 2 - centre) / half, -1.0, 1.0)
+        a = int(np.argmax(np.abs(rel)))
+        off = np.zeros(3)
+        off[a] = f * ctx.extent * np.sign(rel[a]) * rel[a] ** 2
         m = p.matrix.copy()
         m[:3, 3] += off
         solids.append(Solid(p, m, ctx.look("part", p)))
@@ -495,9 +512,9 @@ def _exploded(ctx: _Ctx) -> Page:
     els.extend(_drawing_elements(d, fit))
     items = []
     for s in solids:
-        a = d.visible_point(s.key)
-        if a is not None:
-            items.append((s.part.id, s.part.label, tuple(fit(a)[0])))
+        v = d.visible_point(s.key)
+        if v is not None:
+            items.append((s.part.id, s.part.label, tuple(fit(v[0])[0]), v[1]))
     els.extend(_place_labels(ctx, items, draw_rect, c))
     return Page("exploded", ctx.size, title, tuple(els), parts=tuple(p.id for p in kit.parts))
 
@@ -545,7 +562,7 @@ def _parts_pages(ctx: _Ctx) -> list[Page]:
             for line in ctx.wrap(labels, "label", text_w, sep=", ")[:3]:
                 els.append(ctx.text((tx, y), line, "label",
                                     size=ctx.fit_size(line, "label", text_w)))
-                y -= getattr(ctx.t.text, "label").size_pt * PT_MM * 1.35
+                y -= ctx.t.text.label.size_pt * PT_MM * 1.35
             y -= 1.0
             els.append(ctx.text((tx, y), _part_size_text(ctx, p), "body"))
             y -= ctx.t.text.body.size_pt * PT_MM * 1.45
@@ -775,33 +792,63 @@ def _spread(values: list[float], min_gap: float, lo: float, hi: float) -> list[f
     return out
 
 
+def _ordinate_layout(pos: list[float], gap: float, span: tuple[float, float]):
+    """Text positions for ordinate values at page positions ``pos`` (ascending): one tier,
+    or two alternating tiers when one tier would push texts far from their lines."""
+    spread = _spread(pos, gap, span[0], span[1])
+    if len(pos) <= 2 or max(abs(a - b) for a, b in zip(pos, spread, strict=True)) <= 3 * gap:
+        return 1, spread
+    spread = [0.0] * len(pos)
+    for t in (0, 1):
+        idx = list(range(t, len(pos), 2))
+        for i, q in zip(idx, _spread([pos[i] for i in idx], gap, span[0], span[1]), strict=True):
+            spread[i] = q
+    return 2, spread
+
+
+def _ordinate_values(feats) -> dict[float, list[float]]:
+    by_value: dict[float, list[float]] = {}
+    for val, other in feats:
+        by_value.setdefault(round(val, 1), []).append(other)
+    return by_value
+
+
+def _ordinate_depth(ctx: _Ctx, values, tiers: int) -> float:
+    """How far (mm) ordinate texts reach out from their baseline."""
+    if not values:
+        return 0.0
+    w = max(ctx.width(num(v), "dimension") for v in values)
+    return 3.0 + w + (w + 2.0 if tiers == 2 else 0.0)
+
+
 def _ordinates(ctx: _Ctx, feats, axis: int, origin_page: float, s: float,
                baseline: float, span: tuple[float, float]) -> list:
     """Ordinate dimensions along ``axis`` (0: x values below the view, 1: y values left of it).
 
     feats: (value in part mm, the feature's page coordinate across the axis); the
-    extension line of a value runs from its farthest feature to ``baseline`` (page mm),
-    then jogs to its text, the texts spread so that they never overlap.
+    extension line of a value runs from its feature nearest the baseline to ``baseline``
+    (page mm), then jogs to its text; the texts spread so that they never overlap, on two
+    tiers when they are dense.
     """
     ext = ctx.style("extension")
     th = ctx.t.text.dimension.size_pt * PT_MM
-    by_value: dict[float, list[float]] = {}
-    for val, other in feats:
-        by_value.setdefault(round(val, 1), []).append(other)
+    by_value = _ordinate_values(feats)
     values = sorted(by_value)
     pos = [origin_page + v * s for v in values]
-    spread = _spread(pos, th * 1.3, span[0], span[1])
+    tiers, spread = _ordinate_layout(pos, th * 1.3, span)
+    w = max((ctx.width(num(v), "dimension") for v in values), default=0.0)
     els = []
-    for v, p, q in zip(values, pos, spread):
-        start = max(by_value[v])
+    for i, (v, p, q) in enumerate(zip(values, pos, spread, strict=True)):
+        start = min(by_value[v])
         text = num(v)
+        out = 3.0 + (w + 2.0 if tiers == 2 and i % 2 else 0.0)
         if axis == 0:  # vertical lines down to the baseline, the text rotated below
-            line = [(p, start), (p, baseline), (q, baseline - 2.2)]
-            t = ctx.text((q + th * 0.36, baseline - 3.0), text, "dimension", anchor="end",
+            line = [(p, start), (p, baseline), (q, baseline - 2.2), (q, baseline - out + 0.8)]
+            t = ctx.text((q + th * 0.36, baseline - out), text, "dimension", anchor="end",
                          angle=90.0)
         else:  # horizontal lines out to the left
-            line = [(start, p), (baseline, p), (baseline - 2.2, q)]
-            t = ctx.text((baseline - 3.0, q - th * 0.36), text, "dimension", anchor="end")
+            line = [(start, p), (baseline, p), (baseline - 2.2, q), (baseline - out + 0.8, q)]
+            t = ctx.text((baseline - out, q - th * 0.36), text, "dimension", anchor="end")
         els.append(Group("dimension", text, (Poly(_pts(line), ext, closed=False), t)))
     return els
 
@@ -829,23 +876,35 @@ def _view_block(ctx: _Ctx, part: Part, which: str, holes, strips: set, k: float,
             if e in strips:
                 u0, v0, u1, v1 = strip_rects[e]
                 els.append(Poly(_pts([P(u0, v0), P(u1, v0), P(u1, v1), P(u0, v1)]), edge_st))
-    # edge names inside the face, along each edge (the bottom view has front and back swapped)
+    # edge names inside the face along each edge (the bottom view has front and back
+    # swapped), slid along the edge to where no hole is in the way
     small = ctx.t.text.small
     th = 0.72 * small.size_pt * PT_MM
     flip = which == "bottom"
+    marks = [(P(u, v), max(h.diameter_mm / 2 * s, 0.35) + 1.0) for u, v, h, _ in holes]
+
+    def clear(x0, y0, x1, y1):
+        return all(not (x0 - r < cx < x1 + r and y0 - r < cy < y1 + r) for (cx, cy), r in marks)
     for e, (kind, at) in (("front", ("h", W if flip else 0.0)), ("back", ("h", 0.0 if flip else W)),
                           ("left", ("v", 0.0)), ("right", ("v", L))):
-        if kind == "h":
-            tx = ox + L / 2 * s
-            ty = oy + at * s + (1.5 if at == 0.0 else -1.5 - th)
-            ang = 0.0
-        else:
-            ty = oy + W / 2 * s
-            tx = ox + at * s + (1.5 + th if at == 0.0 else -1.5)
-            ang = 90.0
-        els.append(Group("edge", e, (Text((round(tx, 3), round(ty, 3)), ctx.w.face(e), "italic",
+        name = ctx.w.face(e)
+        tw = ctx.fonts.width_mm(name, "italic", small.size_pt)
+        for frac in (0.5, 0.35, 0.65, 0.2, 0.8, 0.5):
+            if kind == "h":
+                tx = ox + L * frac * s
+                ty = oy + at * s + (1.2 if at == 0.0 else -1.2 - th)
+                box = (tx - tw / 2, ty, tx + tw / 2, ty + th)
+                ang = 0.0
+            else:
+                ty = oy + W * frac * s
+                tx = ox + at * s + (1.2 + th if at == 0.0 else -1.2)
+                box = (tx - th, ty - tw / 2, tx, ty + tw / 2)
+                ang = 90.0
+            if clear(*box):
+                break
+        els.append(Group("edge", e, (Text((round(tx, 3), round(ty, 3)), name, "italic",
                                           small.size_pt, small.colour, "middle", ang),)))
-    for u, v, h, face in holes:
+    for u, v, h, _ in holes:
         cx, cy = P(u, v)
         r = max(h.diameter_mm / 2 * s, 0.35)
         mark = max(r + 0.8, 1.4)
@@ -870,34 +929,53 @@ def _drilling_page(ctx: _Ctx, part: Part) -> Page:
     views = _face_view_holes(part)
     strips = {face for _, _, _, face in views["top"] if face in _EDGES}
     blocks = []
-    if views["top"]:
-        blocks.append(("top", views["top"]))
-    if views["bottom"]:
-        blocks.append(("bottom", views["bottom"]))
-    # the hole table
+    for which in ("top", "bottom"):
+        if views[which]:
+            holes = views[which]
+            if which == "top":
+                box = (-T if "left" in strips else 0.0, L + T if "right" in strips else L,
+                       -T if "front" in strips else 0.0, W + T if "back" in strips else W)
+            else:
+                box = (0.0, L, 0.0, W)
+            xf = [(u, v) for u, v, h, f in holes if f in ("top", "bottom", "front", "back")]
+            yf = [(v, u) for u, v, h, f in holes if f in ("top", "bottom", "left", "right")]
+            blocks.append((which, holes, box, xf + [(0.0, box[2])], yf + [(0.0, box[0])]))
     rows = _hole_rows(ctx, part)
     row_mm = ctx.t.layout.table_row_mm
     table_h = (len(rows) + 1) * row_mm + 3
     avail = Rect(c.x, c.y + table_h + 4, c.w, c.h - 8 - table_h - 4)
-    # margins around each view (page mm): ordinates below and left, overall sizes above/right
-    m_left, m_right, m_bottom, m_top = 17.0, 10.0, 16.0, 15.0
-    sizes = []
-    for which, _ in blocks:
-        if which == "top":
-            u0 = -T if "left" in strips else 0.0
-            u1 = L + T if "right" in strips else L
-            v0 = -T if "front" in strips else 0.0
-            v1 = W + T if "back" in strips else W
-        else:
-            u0, u1, v0, v1 = 0.0, L, 0.0, W
-        sizes.append((u0, u1, v0, v1))
-    need_w = max((u1 - u0) for u0, u1, _, _ in sizes) / max(avail.w - m_left - m_right, 1.0)
-    need_h = sum((v1 - v0) for _, _, v0, v1 in sizes) / max(
-        avail.h - len(blocks) * (m_top + m_bottom), 1.0)
-    k = _nice_scale(max(need_w, need_h, 1.0))
+    # the scale: the largest standard one at which every view, its ordinate texts (one or
+    # two tiers, as their density at that scale needs) and its overall sizes fit
+    m_right, m_top, gap = 8.0, 14.0, 1.0
+    th = ctx.t.text.dimension.size_pt * PT_MM
+    base_need = max(max(b[2][1] - b[2][0] for b in blocks) / avail.w,
+                    sum(b[2][3] - b[2][2] for b in blocks) / avail.h, 1.0)
+    plan = None
+    for k in [float(x) for x in NICE_SCALES if x >= _nice_scale(base_need)] + [None]:
+        if k is None:  # nothing fits: the smallest scale, squeezed
+            k = float(NICE_SCALES[-1])
+        s = 1.0 / k
+        layout = []
+        for _, _, _, xf, yf in blocks:
+            xs = sorted(_ordinate_values(xf))
+            ys = sorted(_ordinate_values(yf))
+            tx, _ = _ordinate_layout([v * s for v in xs], th * 1.3, (-1e9, 1e9))
+            ty, _ = _ordinate_layout([v * s for v in ys], th * 1.3, (-1e9, 1e9))
+            m_bottom = 2.0 + _ordinate_depth(ctx, xs, tx) + gap
+            m_left = 2.0 + _ordinate_depth(ctx, ys, ty) + gap
+            layout.append((m_left, m_bottom))
+        width_ok = all((b[2][1] - b[2][0]) * s + ml + m_right <= avail.w
+                       for b, (ml, _) in zip(blocks, layout, strict=True))
+        height = sum((b[2][3] - b[2][2]) * s + m_top + mb
+                     for b, (_, mb) in zip(blocks, layout, strict=True))
+        plan = (k, layout)
+        if width_ok and height <= avail.h:
+            break
+    k, layout = plan
     s = 1.0 / k
     y_cursor = avail.top
-    for (which, holes), (u0, u1, v0, v1) in zip(blocks, sizes):
+    for (which, holes, (u0, u1, v0, v1), xf, yf), (m_left, m_bottom) in zip(blocks, layout,
+                                                                          strict=True):
         block_h = (v1 - v0) * s + m_top + m_bottom
         ox = avail.x + m_left + ((avail.w - m_left - m_right) - (u1 - u0) * s) / 2 - u0 * s
         oy = y_cursor - m_top - v1 * s
@@ -906,24 +984,19 @@ def _drilling_page(ctx: _Ctx, part: Part) -> Page:
         els.append(ctx.text((avail.x, y_cursor - 4), caption, "heading",
                             size=ctx.fit_size(caption, "heading", avail.w)))
         sub = _view_block(ctx, part, which, holes, strips if which == "top" else set(), k, ox, oy)
-        # ordinate dimensions: x values of every hole below, y values left
-        bottom_page = oy + v0 * s
-        left_page = ox + u0 * s
-        xf = [(u, oy + v * s) for u, v, h, f in holes if f in ("top", "bottom", "front", "back")]
-        yf = [(v, ox + u * s) for u, v, h, f in holes if f in ("top", "bottom", "left", "right")]
-        xf.append((0.0, bottom_page))
-        yf.append((0.0, left_page))
-        sub += _ordinates(ctx, xf, 0, ox, s, bottom_page - 2.0, (avail.x, avail.right))
-        sub += _ordinates(ctx, yf, 1, oy, s, left_page - 2.0,
+        # ordinate dimensions: x values of every hole below the view, y values left of it
+        bottom_page, left_page = oy + v0 * s, ox + u0 * s
+        sub += _ordinates(ctx, [(u, oy + v * s) for u, v in xf], 0, ox, s, bottom_page - 2.0,
+                          (avail.x, avail.right))
+        sub += _ordinates(ctx, [(v, ox + u * s) for v, u in yf], 1, oy, s, left_page - 2.0,
                           (y_cursor - block_h + 2, y_cursor - m_top + 2))
-        top_page = oy + v1 * s
-        right_page = ox + u1 * s
+        top_page, right_page = oy + v1 * s, ox + u1 * s
         sub.append(_linear_dim(ctx, (ox, top_page), (ox + L * s, top_page), (0, 1), 5.0, num(L)))
         sub.append(_linear_dim(ctx, (right_page, oy), (right_page, oy + W * s), (1, 0), 4.0,
                                num(W)))
         els.append(Group("view", which, tuple(sub)))
         y_cursor -= block_h
-    els.extend(_hole_table(ctx, rows, Rect(c.x, c.y, c.w, table_h)))
+    els.extend(_hole_table(ctx, rows, Rect(c.x, max(c.y, y_cursor - 4 - table_h), c.w, table_h)))
     return Page("drilling", ctx.size, title, tuple(els), parts=(part.id,))
 
 
@@ -932,7 +1005,8 @@ def _hole_rows(ctx: _Ctx, part: Part) -> list[tuple[str, ...]]:
     T = part.size_mm[2]
     ctype = {c.id: c.type for c in ctx.kit.connectors}
     counts: dict = {}
-    for h in part.holes:
+    order = {"top": 0, "bottom": 1, "front": 2, "back": 3, "left": 4, "right": 5}
+    for h in sorted(part.holes, key=lambda h: (order.get(h.face, 9), -h.diameter_mm)):
         if h.face in _EDGES:
             face = w.hole_edge_face.format(face=w.face(h.face), offset=num(T - h.position_mm[2]))
         else:
@@ -967,7 +1041,7 @@ def _hole_table(ctx: _Ctx, rows, r: Rect) -> list:
 
 # ---------------------------------------------------------------- steps
 
-def explode_offsets(ctx_or_extent, step: Step, new: list[Solid], placed: list[Solid],
+def explode_offsets(kit_size, step: Step, new: list[Solid], placed: list[Solid],
                     fraction: float) -> dict[str, np.ndarray]:
     """Where each new part of a step is drawn before it goes in: kit mm to add.
 
@@ -977,13 +1051,15 @@ def explode_offsets(ctx_or_extent, step: Step, new: list[Solid], placed: list[So
     and those in the middle stay.  The distance is ``fraction`` of the piece's size
     plus the parts' own extent, so that every new part is clear of its final place.
     """
-    extent = float(ctx_or_extent)
+    size = np.asarray(kit_size, dtype=float)
+    extent = float(size.max())
     d = np.asarray(step.direction, dtype=float)
     out = {s.key: np.zeros(3) for s in new}
     if np.linalg.norm(d) < 1e-9 or not new:
         return out
     d = d / np.linalg.norm(d)
-    k = fraction * extent + 2 * max(box_half_extent(s, d) for s in new)
+    along = max(float(np.abs(d) @ size), 0.5 * extent)
+    k = fraction * along + 2 * max(box_half_extent(s, d) for s in new)
     if placed:
         for s in new:
             out[s.key] = -d * k
@@ -1039,7 +1115,7 @@ def _step_block(ctx: _Ctx, index: int, area: Rect) -> tuple[list, Step, list]:
         txt = w.step_count.format(count=count, type=typ)
         els.append(Group("hardware", typ, (gl, ctx.text(
             (c2 + 18.0, y - 1.2), txt, "count",
-            size=ctx.fit_size(txt, "count", box.right - c2 - 21.0))))) 
+            size=ctx.fit_size(txt, "count", box.right - c2 - 21.0)))))
     if not counts:
         els.append(ctx.text((c2, box.top - 7.5 - 0.5 * line - 1.2), w.step_no_hardware, "small"))
     # the scene
@@ -1053,7 +1129,7 @@ def _step_block(ctx: _Ctx, index: int, area: Rect) -> tuple[list, Step, list]:
               for pid in placed_ids]
     new = [Solid(kit.part(pid), kit.part(pid).matrix, ctx.look("new_part", kit.part(pid)))
            for pid in new_ids]
-    offsets = explode_offsets(ctx.extent, step, new, placed, t.view.step_explode)
+    offsets = explode_offsets(ctx.kit_size, step, new, placed, t.view.step_explode)
     for s in new:
         s.matrix = s.matrix.copy()
         s.matrix[:3, 3] += offsets[s.key]
@@ -1072,7 +1148,7 @@ def _step_block(ctx: _Ctx, index: int, area: Rect) -> tuple[list, Step, list]:
         off = offsets.get(con.parts[0], np.zeros(3)) if con.parts else np.zeros(3)
         for pos in con.positions_mm:
             p = np.asarray(pos, dtype=float) + off
-            conn_segments.append((con.type, cam.project([p - axis * half, p + axis * half])))
+            conn_segments.append((con.type, p, axis, half))
     arrows3 = []
     for s in new:
         off = offsets[s.key]
@@ -1084,34 +1160,60 @@ def _step_block(ctx: _Ctx, index: int, area: Rect) -> tuple[list, Step, list]:
         c0 = s.centre() - off  # the final centre
         m = 0.12 * k
         arrows3.append((s.key, cam.project([c0 + e * (k - h - m), c0 + e * (-h + m)])))
-    extra = [seg for _, seg in conn_segments] + [a for _, a in arrows3]
+    extra = [cam.project([p - a * h, p + a * h]) for _, p, a, h in conn_segments]
+    extra += [a for _, a in arrows3]
     col = _label_column(ctx, [kit.part(pid).label for pid in new_ids], frame)
     draw_rect = Rect(frame.x + col, frame.y, frame.w - 2 * col, frame.h)
     bb = _bbox_union(d.bbox(), *[_pts_bbox(e) for e in extra])
     fit = fit_box(bb, draw_rect.inset(3))
     els.extend(_drawing_elements(d, fit))
-    cst = ctx.style("connector")
-    min_mm = t.view.connector_min_mm
-    for typ, seg in conn_segments:
-        a, b = fit(seg)
-        v = b - a
-        n = float(np.linalg.norm(v))
-        if n < min_mm:
-            mid, u = (a + b) / 2, (v / n if n > 1e-9 else np.array([0.0, 1.0]))
-            a, b = mid - u * min_mm / 2, mid + u * min_mm / 2
-        els.append(Group("connector", typ, (Poly(_pts([a, b]), cst, closed=False),)))
+    els.extend(_connector_elements(ctx, conn_segments, placed + new, fit))
     ast = ctx.style("arrow")
     for key, seg in arrows3:
         a, b = fit(seg)
         els.append(_arrow(ctx, a, b, ast, t.view.arrow_head_mm, ref=key))
     items = []
     for s in new:
-        a = d.visible_point(s.key)
-        if a is not None:
+        v = d.visible_point(s.key)
+        if v is not None:
             items.append((s.key, w.step_part.format(label=s.part.label, name=s.part.name),
-                          tuple(fit(a)[0])))
+                          tuple(fit(v[0])[0]), v[1]))
     els.extend(_place_labels(ctx, items, draw_rect, frame))
     return els, step, counts
+
+
+def _connector_elements(ctx: _Ctx, segments, solids: list[Solid], fit: Fit) -> list[Group]:
+    """Each item of hardware as a line along its axis: solid where it is seen, dashed where a
+    part hides it (or it sits inside one); never shorter than ``view.connector_min_mm``."""
+    cam = ctx.cam
+    vis, hid = ctx.style("connector"), ctx.style("hidden_connector")
+    min_mm = ctx.t.view.connector_min_mm
+    n = 13
+    out = []
+    for typ, p, axis, half in segments:
+        a2, b2 = fit(cam.project([p - axis * half, p + axis * half]))
+        length = float(np.linalg.norm(b2 - a2))
+        if length < min_mm:
+            half = half * min_mm / max(length, 1e-6) if length > 1e-6 else half
+            if length <= 1e-6:  # seen end on: a dot
+                out.append(Group("connector", typ, (Circle(tuple(np.round(a2, 3)), min_mm / 3,
+                                                           Style("", vis.stroke, 0.0)),)))
+                continue
+        pts3 = p + np.outer(np.linspace(-half, half, n), axis)
+        hide = hidden(pts3, solids, cam)
+        pts2 = fit(cam.project(pts3))
+        els, start = [], 0
+        for i in range(1, n + 1):
+            if i == n or hide[i] != hide[start]:
+                lo, hi = max(start - 0.5, 0), min(i - 0.5, n - 1)  # split halfway between samples
+                seg = [pts2[0] + (pts2[-1] - pts2[0]) * lo / (n - 1),
+                       pts2[0] + (pts2[-1] - pts2[0]) * hi / (n - 1)]
+                els.append(Poly(_pts(seg), hid if hide[start] else vis, closed=False))
+                start = i
+        # the seen parts last, over the dashed ones
+        els.sort(key=lambda e: e.style is vis)
+        out.append(Group("connector", typ, tuple(els)))
+    return out
 
 
 def _step_pages(ctx: _Ctx) -> list[Page]:

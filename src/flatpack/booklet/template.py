@@ -94,8 +94,10 @@ class Styles:
     hole: Style
     old_hole: Style
     connector: Style
+    hidden_connector: Style
     arrow: Style
     leader: Style
+    hidden_leader: Style
     label_box: Style
     panel_box: Style
     rule: Style
@@ -127,7 +129,6 @@ class View:
     exploded_factor: float
     connector_min_mm: float
     arrow_head_mm: float
-    label_offset_mm: float
 
 
 @dataclass(frozen=True)
@@ -256,11 +257,11 @@ def _is_colour(v: str) -> bool:
             and all(c in string.hexdigits for c in v[1:]))
 
 
-def _convert(value, hint, where: str, problems: list[str]):
+def _convert(value, hint, where: str, problems: list[str], fallback=None):
     """``value`` checked against the type ``hint``; None (and a problem) when it fails."""
     origin = typing.get_origin(hint)
     if is_dataclass(hint):
-        return _build(hint, value, where, problems)
+        return _build(hint, value, where, problems, fallback)
     if hint is float:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             return float(value)
@@ -278,7 +279,7 @@ def _convert(value, hint, where: str, problems: list[str]):
                          for i, v in enumerate(value)]
             elif len(value) == len(args):
                 items = [_convert(v, a, f"{where}[{i}]", problems)
-                         for i, (v, a) in enumerate(zip(value, args))]
+                         for i, (v, a) in enumerate(zip(value, args, strict=True))]
             else:
                 problems.append(f"{where}: expected a list of {len(args)} values, "
                                 f"got {len(value)}")
@@ -289,10 +290,17 @@ def _convert(value, hint, where: str, problems: list[str]):
     return None
 
 
-def _build(cls, data, where: str, problems: list[str]):
+def _build(cls, data, where: str, problems: list[str], fallback=None):
+    """An instance of the dataclass ``cls`` from a TOML table, every problem collected.
+
+    A field that fails takes its value from ``fallback`` (the default template's table)
+    so that the checks of the other fields still run.
+    """
     if not isinstance(data, dict):
         problems.append(f"{where or 'template'}: must be a table")
-        return None
+        data = fallback if isinstance(fallback, dict) else {}
+        fallback = None
+    fallback = fallback if isinstance(fallback, dict) else {}
     hints = typing.get_type_hints(cls)
     known = [f.name for f in fields(cls) if f.name != "path"]
     for k in data:
@@ -309,7 +317,9 @@ def _build(cls, data, where: str, problems: list[str]):
                 continue
             problems.append(f"{key}: missing")
             continue
-        v = _convert(data[f.name], hints[f.name], key, problems)
+        v = _convert(data[f.name], hints[f.name], key, problems, fallback.get(f.name))
+        if v is None and f.name in fallback:
+            v = _convert(fallback[f.name], hints[f.name], key, [], None)
         if v is not None:
             values[f.name] = v
     try:
@@ -385,7 +395,7 @@ def _check(t: Template, problems: list[str]) -> None:
     for k in ("step_explode", "exploded_factor"):
         if not 0 <= getattr(v, k) <= 5:
             problems.append(f"view.{k}: {getattr(v, k)} is out of range (0 to 5)")
-    for k in ("connector_min_mm", "arrow_head_mm", "label_offset_mm"):
+    for k in ("connector_min_mm", "arrow_head_mm"):
         if not 0 <= getattr(v, k) <= 60:
             problems.append(f"view.{k}: {getattr(v, k)} is out of range (0 to 60)")
     fmt = string.Formatter()
@@ -405,11 +415,12 @@ def _check(t: Template, problems: list[str]) -> None:
 
 def load_template(path: str | Path | None = None) -> Template:
     """The default template, with the file at ``path`` (if any) merged over it."""
-    data = _read(DEFAULT_TEMPLATE, "default booklet template")
+    default = _read(DEFAULT_TEMPLATE, "default booklet template")
+    data = default
     if path is not None:
-        data = _merge(data, _read(Path(path), "booklet template"))
+        data = _merge(default, _read(Path(path), "booklet template"))
     problems: list[str] = []
-    t = _build(Template, data, "", problems)
+    t = _build(Template, data, "", problems, default)
     if t is not None:
         _check(t, problems)
     if problems or t is None:
