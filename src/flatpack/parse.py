@@ -266,6 +266,20 @@ class Tracer:
         self.next_id = max(adj) + 1 if adj else 1
         self.best_nodes = None
         self.near: dict = {}  # rule id -> (matched nodes, total)
+        # which rules consume each nonterminal, and whether each use needs the node to
+        # touch a terminal of some symbol (a dead node -- one no rule can ever take -- is
+        # never made: the search would explore every subset of such nodes)
+        self.consumers: dict = {}
+        for r in self.rules:
+            for name, sym in r.rhs:
+                if sym not in self.nonterminals:
+                    continue
+                needs = []
+                for a, b in r.contacts:
+                    other = b if a == name else a if b == name else None
+                    if other is not None and r.symbol(other) not in self.nonterminals:
+                        needs.append(r.symbol(other))
+                self.consumers.setdefault(sym, []).append(needs)
         # which grammar supertype symbols a lexer kind can stand for
         self.kinds_of = {}
         for sym in set(grammar.super_of(t) for t in grammar.terminals):
@@ -562,6 +576,23 @@ class Tracer:
             return lambda n: (not n.terminal) and n.sym == symbol
         return lambda n: n.terminal and sup in self.kinds_of.get(n.sym, ())
 
+    def alive(self, nodes, made: PNode) -> bool:
+        """Can some rule still take this new node?  (Only terminal contact partners are
+        checked: a nonterminal partner may still be made.)"""
+        if made.sym == self.g.start:
+            return True
+        uses = self.consumers.get(made.sym, [])
+        if not uses:
+            return False
+        for needs in uses:
+            if not needs:
+                return True
+            neigh = self.neighbours(nodes, made)
+            if all(any(n.terminal and sym in self.kinds_of.get(n.sym, ()) for n in neigh)
+                   for sym in needs):
+                return True
+        return False
+
     def contract(self, nodes, rule: Rule, m: dict):
         real = [x for x in m.values() if not x.generated]
         lo = tuple(min(x.lo[k] for x in m.values()) for k in range(3))
@@ -590,6 +621,8 @@ class Tracer:
                 if rule.lhs == self.g.start and len([x for x in m.values() if not x.generated]) != len(nodes):
                     continue
                 new, app = self.contract(nodes, rule, m)
+                if not self.alive(new, app.made):
+                    continue
                 found = self.solve(new, trail + [app])
                 if found is not None:
                     return found
