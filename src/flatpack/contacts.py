@@ -105,25 +105,25 @@ def contacts(prims: Primitives) -> ContactGraphs:
     # horizontal (or front-facing) pieces run through, or the others do.
     policies = [("first", "runs through"), ("second", "runs through")]
     for who, _ in policies[:MAX_READINGS]:
-        new_items = {p.id: p for p in items}
-        next_id = max(new_items) + 1
+        pieces = {p.id: [p] for p in items}  # every piece of each original primitive
+        next_id = max(pieces) + 1
         notes = []
         for a, b, (ax_a, ax_b) in crosses:
             keep, cut, ax = (a, b, ax_b) if _rank(a) >= _rank(b) else (b, a, ax_a)
             if who == "second":
                 keep, cut = cut, keep
                 ax = ax_a if cut is a else ax_b
-            cut_now = new_items.get(cut.id)
-            if cut_now is None or crossing(keep, cut_now) is None:
-                continue
-            lo = max(keep.lo[ax], cut_now.lo[ax])
-            hi = min(keep.hi[ax], cut_now.hi[ax])
-            p1, p2 = split(cut_now, ax, lo, hi, next_id)
-            next_id += 1
-            new_items[p1.id] = p1
-            new_items[p2.id] = p2
-            notes.append(f"P{cut.id} cut by P{keep.id}")
-        its = tuple(sorted(new_items.values(), key=lambda p: p.id))
+            for i, piece in enumerate(pieces[cut.id]):
+                if crossing(keep, piece) is None:
+                    continue
+                lo = max(keep.lo[ax], piece.lo[ax])
+                hi = min(keep.hi[ax], piece.hi[ax])
+                p1, p2 = split(piece, ax, lo, hi, next_id)
+                next_id += 1
+                pieces[cut.id][i:i + 1] = [p1, p2]
+                notes.append(f"P{cut.id} cut by P{keep.id}")
+                break
+        its = tuple(sorted((q for ps in pieces.values() for q in ps), key=lambda p: p.id))
         pr = replace(prims, items=its)
         readings.append(PrimitiveGraph(primitives=pr, contacts=tuple(contact_pairs(pr)),
                                        variant="; ".join(notes)))
