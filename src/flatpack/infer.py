@@ -274,12 +274,20 @@ def assign_materials(drafts: list[Draft], config: Config, object_type: str, diag
             if material_override and stock in ("carcass", "front", "table_frame"):
                 mat_name = material_override
             mat = config.material(mat_name)
-            d.material = mat.name
             if d.shape != "profile" and d.size[d.thin_axis] > 1.5 * float(np.min(d.size)):
                 d.thin_axis = int(np.argmin(d.size))  # a stick-like primitive cut from sheet
-            d.thickness_mm = mat.thickness_mm
             modelled = float(d.size[d.thin_axis])
-            how = "surface only in the model" if d.surface_only else f"{modelled:.0f} mm in the model"
+            thin_model = d.surface_only or modelled < 0.6 * mat.thickness_mm
+            if not thin_model and not material_override:
+                # a modelled thickness picks the nearest stock sheet of the same kind
+                same = [m for m in config.materials.values() if m.kind == mat.kind]
+                near = min(same, key=lambda m: (abs(m.thickness_mm - modelled), m.thickness_mm))
+                if abs(near.thickness_mm - modelled) < abs(mat.thickness_mm - modelled):
+                    mat = near
+            d.material = mat.name
+            d.thickness_mm = mat.thickness_mm
+            how = ("surface only in the model: the stock default" if thin_model
+                   else f"{modelled:.0f} mm in the model, the nearest {mat.kind} stock")
             d.evidence.append(f"{mat.thickness_mm:g} mm: {stock} stock {mat.name} ({how})")
         elif supply == "solid":
             mat = config.material(config.stock["solid"])
@@ -351,6 +359,10 @@ def joints_from_parse(drafts: list[Draft], analysis, tol: float) -> list[Joint]:
             a, b, c = b, a, c2
             source += " (reversed by the geometry)"
         out.append(Joint(a.key, b.key, c[0], c[1], source))
+    # two parts that only meet inside a third (two aprons grown into the same leg)
+    # do not touch
+    out = [j for j in out if not _meet_inside_another(by_key(drafts, j.a), by_key(drafts, j.b),
+                                                      drafts, tol)]
     # completed parts join what their mirror source joins, mirrored
     for d in drafts:
         if not d.completed:
@@ -364,11 +376,60 @@ def joints_from_parse(drafts: list[Draft], analysis, tol: float) -> list[Joint]:
     return out
 
 
-def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list) -> None:
-    """Solve the face equalities (see ``solve``) and write the boxes back."""
+def by_key(drafts: list[Draft], key: str) -> Draft:
+    return next(d for d in drafts if d.key == key)
+
+
+def _meet_inside_another(a: Draft, b: Draft, drafts: list[Draft], tol: float) -> bool:
+    lo = np.maximum(a.lo, b.lo) - tol
+    hi = np.minimum(a.hi, b.hi) + tol
+    vol = float(np.prod(np.maximum(hi - lo, 1e-9)))
+    for c in drafts:
+        if c is a or c is b:
+            continue
+        inside = np.prod(np.clip(np.minimum(hi, c.hi + tol) - np.maximum(lo, c.lo - tol), 0, None))
+        if inside >= 0.8 * vol:
+            return True
+    return False
+
+
+def raise_onto_bought_supports(drafts: list[Draft], tol: float, diags: list) -> None:
+    """A bought castor or leg has its catalogue height, not the model's: the piece it
+    carries rises (or sinks) by the difference, whole, instead of being squeezed."""
+    supports = [d for d in drafts if d.supply == "purchased" and d.lo[2] <= tol
+                and d.name in ("wheel", "leg") and d.section_mm]
+    if not supports:
+        return
+    deltas = []
+    for d in supports:
+        height = d.section_mm[0] if d.name == "wheel" else float(d.size[2])
+        deltas.append(height - float(d.size[2]))
+    delta = float(np.median(deltas))
+    if abs(delta) < 0.01:
+        return
+    top = float(np.median([d.hi[2] for d in supports]))
+    for d in drafts:
+        if d in supports:
+            continue
+        if d.lo[2] >= top - tol:
+            d.lo[2] += delta
+            d.hi[2] += delta
+    diags.append({"code": "I120", "stage": "infer", "parts": [d.key for d in supports],
+                  "message": f"the piece stands {delta:+.0f} mm higher on catalogue "
+                             f"{supports[0].name}s than in the model"})
+
+
+def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list,
+        exact=None) -> None:
+    """Solve the face equalities (see ``solve``) and write the boxes back.
+
+    ``exact(draft, axis, high)`` says whether a face lies on a plane of the mesh (then
+    two faces are coplanar only within 1 mm); other faces are known to a voxel.
+    """
     idx = {d.key: i for i, d in enumerate(drafts)}
     sys = BoxSystem(np.array([d.lo for d in drafts]), np.array([d.hi for d in drafts]))
     tol = 1.5 * pitch
+    exact = exact or (lambda d, k, high: False)
     lo_all = np.min([d.lo for d in drafts], axis=0)
     hi_all = np.max([d.hi for d in drafts], axis=0)
     # 1. thickness and sections
@@ -398,13 +459,18 @@ def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list) -> 
     for i, d in enumerate(drafts):
         if d.lo[2] - lo_all[2] <= tol:
             sys.fix(i, False, 2, 0.0, f"{d.key} on the floor")
-    # 3. butt joints: a starts where b ends
+    # 3. butt joints: a starts where b ends; a's own measurement of that face is the
+    # voxels it grew into b, so it does not count (nor does it make faces coplanar)
+    derived = set()
     for j in joints:
+        derived.add((idx[j.a], j.axis, j.side < 0))
         a, b = idx[j.a], idx[j.b]
         if j.side > 0:
             sys.equal_faces(a, False, b, True, j.axis, f"{j.a} butts {j.b}")
+            sys.trust(a, False, j.axis, 0.0)
         else:
             sys.equal_faces(a, True, b, False, j.axis, f"{j.a} butts {j.b}")
+            sys.trust(a, True, j.axis, 0.0)
     # 4. coplanar faces stay coplanar: touching parts, and the faces of the envelope
     n = len(drafts)
     for i in range(n):
@@ -415,9 +481,12 @@ def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list) -> 
             touching = _touch(di, dk, tol)
             for ax in range(3):
                 for high in (False, True):
+                    if (i, ax, high) in derived or (k, ax, high) in derived:
+                        continue
                     vi = di.hi[ax] if high else di.lo[ax]
                     vk = dk.hi[ax] if high else dk.lo[ax]
-                    if abs(vi - vk) > tol:
+                    both_exact = exact(di, ax, high) and exact(dk, ax, high)
+                    if abs(vi - vk) > (1.0 if both_exact else tol):
                         continue
                     envelope = abs(vi - (hi_all[ax] if high else lo_all[ax])) <= tol
                     if touching or envelope:
@@ -430,6 +499,19 @@ def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list) -> 
     if important:
         _diag(diags, "W210", f"{len(important)} fitting constraint(s) contradicted others and "
                              f"were left out: {'; '.join(important[:4])}")
+
+
+def _exactness(analysis):
+    """A face is exact when a mesh plane facing its way lies on it (within 0.3 mm)."""
+    from .lex import FacePlanes
+    planes = FacePlanes(analysis.placed)
+
+    def exact(d: Draft, k: int, high: bool) -> bool:
+        o = [j for j in range(3) if j != k]
+        face = d.hi[k] if high else d.lo[k]
+        found = planes.area_by_plane(k, 1 if high else -1, face, 0.3, d.lo[o], d.hi[o])
+        return bool(found)
+    return exact
 
 
 def remove_overlaps(drafts: list[Draft], joints: list[Joint], diags: list,
@@ -601,7 +683,8 @@ def infer(analysis, config: Config, material: str | None = None) -> SizedKit:
     assign_materials(drafts, config, object_type, diags, material)
     tol = 1.5 * pitch
     joints = joints_from_parse(drafts, analysis, tol)
-    fit(drafts, joints, pitch, diags)
+    raise_onto_bought_supports(drafts, tol, diags)
+    fit(drafts, joints, pitch, diags, exact=_exactness(analysis))
     remove_overlaps(drafts, joints, diags)
     add_drawer_boxes(drafts, config, joints, diags)
     _qualify(drafts)
