@@ -127,9 +127,21 @@ def _diag(diags, code, message, parts=()):
 
 # ---------------------------------------------------------------- drafts
 
+def _round_extent(lo, hi, vertices, pitch):
+    """A round part's box from the mesh vertices inside it: a cylinder has no plane at its
+    tangent faces for the voxel box to be refined onto."""
+    sel = np.all((vertices >= lo - 0.5 * pitch) & (vertices <= hi + 0.5 * pitch), axis=1)
+    if sel.sum() < 4:
+        return lo, hi
+    v = vertices[sel]
+    return v.min(axis=0), v.max(axis=0)
+
+
 def make_drafts(analysis) -> list[Draft]:
     parse = analysis.parse
     prims = parse.graph.primitives
+    vertices = np.asarray(analysis.placed.vertices_mm)
+    pitch = analysis.grid.pitch_mm
     drafts = []
     for pid, name in sorted(parse.labels.items()):
         p = prims.by_id(pid)
@@ -139,6 +151,8 @@ def make_drafts(analysis) -> list[Draft]:
             shape = "cylinder"
         if p.kind == "disc":
             shape = "profile"
+        if shape == "cylinder":
+            lo, hi = _round_extent(lo, hi, vertices, pitch)
         thin = p.axis
         drafts.append(Draft(key=f"p{pid}", name=name, role=parse.roles[pid], lo=lo.copy(),
                             hi=hi.copy(), shape=shape, thin_axis=int(thin),

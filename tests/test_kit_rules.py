@@ -1,0 +1,183 @@
+"""Expert rules and joinery: exact fit, real holes, buildable kits."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from conftest import EXAMPLES
+from flatpack.config import load_config
+from flatpack.kitmodel import FACE_AXIS
+from flatpack.samplekit import sample_kit
+from flatpack.solve import AxisSystem, BoxSystem
+from flatpack.verify import check
+
+PARSING_EXAMPLES = ["billy", "cabinet-wheels", "table-4legs", "trestle-table"]
+
+
+def _match(kit, truth):
+    """Pair each kit part with the truth part whose box overlaps it most (IoU)."""
+    pairs = []
+    for p in kit.parts:
+        lo, hi = p.box_kit()
+        best = None
+        for q in truth["parts"]:
+            qlo, qhi = np.array(q["min_mm"]), np.array(q["max_mm"])
+            ov = np.prod(np.clip(np.minimum(hi, qhi + 1) - np.maximum(lo, qlo - 1), 0, None))
+            union = np.prod(np.maximum(hi - lo, 1)) + np.prod(np.maximum(qhi - qlo, 1)) - ov
+            iou = ov / union
+            if best is None or iou > best[0]:
+                best = (iou, q)
+        pairs.append((p, best[1], best[0]))
+    return pairs
+
+
+def _truth_config():
+    """The default stock plus the sheet thicknesses the generated examples use, so that
+    the comparison measures fitting, not the choice of stock."""
+    from dataclasses import replace
+    cfg = load_config()
+    extra = dict(cfg.materials)
+    base = cfg.materials["particleboard-white-18"]
+    for t in (16.0, 20.0, 30.0):
+        name = f"particleboard-test-{t:g}"
+        extra[name] = replace(base, name=name, thickness_mm=t)
+    return replace(cfg, materials=extra)
+
+
+def _snap(thickness, material_kind, config):
+    same = [m.thickness_mm for m in config.materials.values() if m.kind == material_kind]
+    return min(same, key=lambda t: (abs(t - thickness), t))
+
+
+@pytest.mark.parametrize("name", PARSING_EXAMPLES)
+def test_example_dimensions_match_the_truth(name):
+    from flatpack.kit import build_kit
+    from flatpack.pipeline import AnalysisOptions
+    config = _truth_config()
+    _, kit = build_kit(str(EXAMPLES / f"{name}.obj"), AnalysisOptions(units="mm"), config,
+                       nest_parts=False)
+    truth = json.loads((EXAMPLES / f"{name}.parts.json").read_text())
+    assert len(kit.parts) >= len(truth["parts"])
+    for part, q, iou in _match(kit, truth):
+        if part.completed:
+            continue
+        assert iou > 0.5, (part.label, q["name"], iou)
+        assert part.name == q["name"] or {part.name, q["name"]} <= {"stretcher", "foot"}, \
+            (part.label, q["name"])
+        if part.supply == "purchased":
+            continue
+        mine = sorted(part.size_mm, reverse=True)
+        real = sorted(q["size_mm"], reverse=True)
+        mat = config.materials.get(part.material)
+        if part.supply == "sheet" and not q.get("surface_only"):
+            # thickness after snapping both to the stock sheets of the material's kind
+            real[2] = _snap(real[2], mat.kind, config)
+        if q.get("surface_only"):
+            real[2] = mine[2]  # a surface has no thickness to compare
+        for m, r in zip(mine, real):
+            assert abs(m - r) <= 1.0, (part.label, mine, real)
+
+
+@pytest.mark.parametrize("name", PARSING_EXAMPLES)
+def test_example_kits_are_buildable(example_kits, name):
+    _, kit, err = example_kits[name]
+    assert err is None, err
+    report = check(kit)
+    assert report["interpenetrating_pairs"] == []
+    assert report["loose_connectors"] == []
+    assert report["islands"] == []
+    assert report["holes_outside"] == [] and report["blind_too_deep"] == []
+    assert report["not_coaxial"] == []
+    assert report["worst_overlap_mm"] <= 0.1 and report["worst_connector_gap_mm"] <= 0.1
+    assert report["connectors"] > 0 and report["holes"] >= report["connectors"]
+
+
+def test_every_connector_drills_every_part_it_joins(example_kits):
+    _, kit, _ = example_kits["billy"]
+    parts = {p.id: p for p in kit.parts}
+    for c in kit.connectors:
+        holed = {pid for pid in c.parts if any(h.connector == c.id for h in parts[pid].holes)}
+        drilled = [pid for pid in c.parts if parts[pid].supply != "purchased"]
+        if c.type.startswith("shelf-pin"):
+            assert holed == {c.parts[0]}  # the wall; the shelf rests on the pins
+        else:
+            assert holed == set(drilled), (c.id, c.type, holed, drilled)
+
+
+def test_holes_are_on_their_faces_and_point_inwards(example_kits):
+    _, kit, _ = example_kits["billy"]
+    for p in kit.parts:
+        L, W, T = p.size_mm
+        for h in p.holes:
+            assert tuple(h.axis) == FACE_AXIS[h.face]
+            k = int(np.argmax(np.abs(h.axis)))
+            plane = 0.0 if h.axis[k] > 0 else (L, W, T)[k]
+            assert abs(h.position_mm[k] - plane) < 1e-6
+
+
+def test_transforms_are_rigid_and_parts_unique(example_kits):
+    for name in PARSING_EXAMPLES:
+        _, kit, _ = example_kits[name]
+        labels = [p.label for p in kit.parts]
+        assert len(labels) == len(set(labels))
+        for p in kit.parts:
+            m = p.matrix
+            assert np.allclose(m[:3, :3] @ m[:3, :3].T, np.eye(3), atol=1e-9)
+            assert abs(np.linalg.det(m[:3, :3]) - 1) < 1e-9
+            if p.shape == "panel" and p.supply == "sheet":
+                L, W, T = p.size_mm
+                assert L >= W >= T > 0
+
+
+def test_shelves_of_one_cabinet_come_out_equal(example_kits):
+    _, kit, _ = example_kits["billy"]
+    sides = [p for p in kit.parts if p.name == "side"]
+    assert len(sides) == 2 and sides[0].size_mm == sides[1].size_mm
+    shelves = {tuple(p.size_mm[:1]) for p in kit.parts if p.name in ("shelf", "top", "bottom")}
+    assert len(shelves) == 1
+
+
+def test_the_check_catches_a_broken_kit():
+    kit = sample_kit()
+    assert check(kit)["interpenetrating_pairs"] == []
+    from dataclasses import replace
+    moved = list(kit.parts)
+    p = moved[2]  # the bottom, pushed into the left side
+    t = np.array(p.transform)
+    t[0][3] -= 10.0
+    moved[2] = replace(p, transform=tuple(tuple(r) for r in t))
+    bad = check(replace(kit, parts=tuple(moved)))
+    assert bad["interpenetrating_pairs"] and not bad["ok"]
+
+
+def test_axis_system_keeps_offsets_and_refuses_contradictions():
+    s = AxisSystem(4)
+    assert s.equal(1, 0, 18.0)
+    assert s.equal(2, 1, 0.0)
+    assert not s.equal(2, 0, 0.0)  # 2 is 18 above 0
+    assert s.fix(0, 100.0)
+    vals = s.solve(np.array([0.0, 0.0, 0.0, 5.0]), np.ones(4))
+    assert vals[:3].tolist() == [100.0, 118.0, 118.0] and vals[3] == 5.0
+
+
+def test_box_system_butt_joint():
+    # a side 0..2 with 1.8 stock; a top measured 1..10 butting it: the top starts at the side
+    s = BoxSystem(np.array([[0, 0, 0], [1, 0, 9]]), np.array([[2, 5, 10], [10, 5, 10]]))
+    s.size(0, 0, 1.8, "t")
+    s.equal_faces(1, False, 0, True, 0, "butt")
+    lo, hi = s.solve()
+    assert abs((hi[0, 0] - lo[0, 0]) - 1.8) < 1e-9 and abs(lo[1, 0] - hi[0, 0]) < 1e-9
+
+
+def test_kit_json_is_deterministic(example_kits):
+    from flatpack.outdir import dumps
+    from flatpack.pipeline import AnalysisOptions
+    from flatpack.kit import build_kit
+    _, k1 = build_kit(str(EXAMPLES / "trestle-table.obj"), AnalysisOptions(units="mm"),
+                      load_config(), nest_parts=False)
+    _, k2 = build_kit(str(EXAMPLES / "trestle-table.obj"), AnalysisOptions(units="mm"),
+                      load_config(), nest_parts=False)
+    assert dumps(k1.to_json()) == dumps(k2.to_json())
