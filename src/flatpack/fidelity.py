@@ -3,7 +3,7 @@
 Two shares, both measured on points sampled evenly (area-weighted, fixed seed):
 
 coverage   points on the input surface (mapped through ``model_to_kit``) that lie
-           within the tolerance of some part's surface;
+           within the tolerance of some part's surface (any part, completed or not);
 precision  points on the surfaces of the parts the model contained (``completed``
            false) that lie within the tolerance of the input surface.
 
@@ -15,14 +15,16 @@ points.
 
 Part solids: ``transform`` applied to [0, L] x [0, W] x [0, T].  Cylinders are
 measured as cylinders (diameter D = size_mm[0], axis along part Z through
-(D/2, D/2)); panels, solid blocks and profiles as their boxes.  T of a panel is
-its smallest size, so a solid leg stored as a "panel" 40 x 40 x 700 gets
-20 + 2 mm, not 350 + 2 mm.
+(D/2, D/2)); panels, profiles and any other shape as their boxes.  The panel
+rule applies to shapes "panel" and "profile"; T is the part's ``thickness_mm``
+(or its smallest size when that is missing), never more than its smallest
+size, so a solid leg stored as a "panel" 40 x 40 x 700 gets 20 + 2 mm.
 
 Distances are exact: point to box (or cylinder) surface in closed form, and point
 to input surface by a KD tree over the centroids of the input triangles cut by
-longest-edge bisection to pieces no longer than the tolerance, with an exact
-point-to-triangle test for the points the centroids cannot decide.
+longest-edge bisection to pieces about twice the tolerance long (coarser when a
+mesh would make more than 100,000 pieces), with an exact point-to-triangle test
+for the points the centroids cannot decide.  About 0.1-1 s per model.
 
 ``primitive_coverage`` is the coverage measure for the axis-aligned primitive
 boxes of ``inspect``; ``part_recall_precision`` matches true part boxes (e.g. the
@@ -42,6 +44,7 @@ log = logging.getLogger(__name__)
 MIN_TOLERANCE_MM = 10.0  # t is never below 10 mm
 DIAGONAL_SHARE = 0.01  # ... nor below 1% of the kit's bounding-box diagonal
 PANEL_MARGIN_MM = 2.0  # a panel's tolerance is at least T/2 + 2 mm
+PANEL_SHAPES = ("panel", "profile")  # shapes that get the T/2 + 2 mm rule
 FAITHFUL_SHARE = 0.9  # coverage and precision of a faithful kit
 DEFAULT_SAMPLES = 20000
 IOU_MATCH = 0.5  # a found part matches a true part at box IoU >= 0.5
@@ -166,7 +169,12 @@ def _kit_solids(kit: dict) -> tuple[list[_Solid], list[bool], float, float]:
     solids, completed = [], []
     for p, m, s in raw:
         shape = p.get("shape", "panel")
-        tol = t if shape == "cylinder" else panel_tolerance(t, float(np.min(s)))
+        tol = t
+        if shape in PANEL_SHAPES:
+            thick = p.get("thickness_mm")
+            thick = float(thick) if isinstance(thick, (int, float)) and thick > 0 \
+                else float(np.min(s))
+            tol = panel_tolerance(t, min(thick, float(np.min(s))))
         solids.append(_Solid(m, s, "cylinder" if shape == "cylinder" else "box", tol,
                              key=p.get("id", "")))
         completed.append(bool(p.get("completed", False)))
@@ -430,7 +438,7 @@ def fidelity(mesh_vertices, mesh_faces, model_to_kit, kit_json_dict: dict,
     covered = _covered(pts, solids)
     out["coverage"] = float(covered.mean()) if len(pts) else 0.0
     # precision: points on the parts the model contained
-    real = [s for s, c in zip(solids, completed) if not c]
+    real = [s for s, c in zip(solids, completed, strict=True) if not c]
     areas = np.array([s.area() for s in real])
     per_part = []
     if real and areas.sum() > 0:
@@ -438,7 +446,7 @@ def fidelity(mesh_vertices, mesh_faces, model_to_kit, kit_json_dict: dict,
         rng = np.random.default_rng(seed + 1)
         counts = rng.multinomial(samples, areas / areas.sum())
         q_all, r_all, owner = [], [], []
-        for i, (s, n) in enumerate(zip(real, counts)):
+        for i, (s, n) in enumerate(zip(real, counts, strict=True)):
             q = s.sample(int(n), rng)
             q_all.append(q)
             r_all.append(np.full(len(q), s.tol))
@@ -452,7 +460,7 @@ def fidelity(mesh_vertices, mesh_faces, model_to_kit, kit_json_dict: dict,
             m = owner == i
             per_part.append({"id": s.key, "tolerance_mm": s.tol, "samples": int(m.sum()),
                              "precision": float(hit[m].mean()) if m.any() else None})
-    for s, c in zip(solids, completed):
+    for s, c in zip(solids, completed, strict=True):
         if c:
             per_part.append({"id": s.key, "tolerance_mm": s.tol, "samples": 0,
                              "precision": None, "completed": True})
@@ -485,7 +493,7 @@ def primitive_coverage(mesh_vertices_kit, faces, boxes_mm, samples: int = DEFAUL
     diag = float(np.linalg.norm(hi.max(0) - lo.min(0)))
     t = base_tolerance(diag)
     solids = []
-    for a, b in zip(lo, hi):
+    for a, b in zip(lo, hi, strict=True):
         ext = np.sort(b - a)
         tol = panel_tolerance(t, ext[0]) if ext[0] <= ext[1] / 3.0 else t
         m = np.eye(4)
@@ -529,8 +537,9 @@ def part_recall_precision(true_boxes, found_boxes, largest_extent_mm: float,
         2% of it are padded (symmetrically) to that, so a 3 mm back panel and an
         18 mm reading of it can still match.
 
-    Hungarian assignment (scipy ``linear_sum_assignment``) maximising the summed
-    IoU; assigned pairs with IoU >= iou_min count as matches.  Returns ``recall``
+    Hungarian assignment (scipy ``linear_sum_assignment``) on the IoU: pairs under
+    iou_min weigh 0, the others 1 + IoU, so the assignment makes as many matches as
+    it can and, among those, prefers the higher IoUs.  Returns ``recall``
     (matches / true), ``precision`` (matches / found), ``matched``, ``true``,
     ``found``, ``mean_iou`` (over matches) and ``pairs`` [[true index, found index,
     IoU], ...].
@@ -548,8 +557,11 @@ def part_recall_precision(true_boxes, found_boxes, largest_extent_mm: float,
     if not len(tb) or not len(fb):
         return out
     iou = box_iou(_pad(tb, pad), _pad(fb, pad))
-    rows, cols = linear_sum_assignment(iou, maximize=True)
-    pairs = [[int(r), int(c), float(iou[r, c])] for r, c in zip(rows, cols)
+    # weight 1 + IoU for a pair that can match, 0 otherwise: the assignment first
+    # makes as many matches as it can, then prefers the better-fitting ones
+    weight = np.where(iou >= iou_min, 1.0 + iou, 0.0)
+    rows, cols = linear_sum_assignment(weight, maximize=True)
+    pairs = [[int(r), int(c), float(iou[r, c])] for r, c in zip(rows, cols, strict=True)
              if iou[r, c] >= iou_min]
     pairs.sort()
     n = len(pairs)
