@@ -637,6 +637,73 @@ def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
         front.evidence.append(f"drawer box of {len(made)} parts generated behind it")
 
 
+SPLITTABLE = ("back", "hutch-back", "drawer-bottom", "modesty")
+
+
+def split_oversize(drafts: list[Draft], joints: list[Joint], config: Config, tol: float,
+                   diags: list) -> None:
+    """A back larger than a sheet is made of pieces that meet on a divider or a shelf
+    (IKEA's tall backs come in two); other parts too large stay an error (verify)."""
+    g = max([int(d.key[1:]) for d in drafts if d.key.startswith("g")] + [0]) + 1
+    for d in list(drafts):
+        if d.name not in SPLITTABLE or d.supply != "sheet":
+            continue
+        mat = config.materials[d.material]
+        sL, sW = mat.sheet_mm
+        plane = [k for k in range(3) if k != d.thin_axis]
+        dims = {k: float(d.size[k]) for k in plane}
+
+        def fits(a, b):
+            return (max(a, b) <= sL + SHEET_EPS) and (min(a, b) <= sW + SHEET_EPS)
+        if fits(*dims.values()):
+            continue
+        best = None
+        for k in plane:
+            other = [j for j in plane if j != k][0]
+            for n in range(2, 9):
+                if fits(dims[k] / n, dims[other]):
+                    if best is None or n < best[1]:
+                        best = (k, n)
+                    break
+        if best is None:
+            continue
+        k, n = best
+        # meet on a carcass part behind the back (a divider for a cut across x, a shelf
+        # for a cut across z) nearest to the equal cuts
+        carriers = [e for e in drafts if e is not d and e.supply == "sheet" and e.thin_axis == k
+                    and d.lo[k] < e.centre[k] < d.hi[k] and _touch(e, d, tol)]
+        cuts = []
+        for i in range(1, n):
+            want = d.lo[k] + dims[k] * i / n
+            near = min(carriers, key=lambda e: abs(e.centre[k] - want), default=None)
+            c = near.centre[k] if near is not None and abs(near.centre[k] - want) < dims[k] / (2 * n) else want
+            cuts.append(float(c))
+        edges = [float(d.lo[k])] + sorted(cuts) + [float(d.hi[k])]
+        pieces = []
+        for i, (a, b) in enumerate(zip(edges, edges[1:])):
+            e = replace(d, key=d.key if i == 0 else f"g{g}", lo=d.lo.copy(), hi=d.hi.copy(),
+                        evidence=list(d.evidence), qualifier=f"{i + 1}of{n}")
+            if i:
+                g += 1
+            e.lo[k], e.hi[k] = a, b
+            e.evidence.append(f"piece {i + 1} of {n}: the {d.name} is larger than a "
+                              f"{sL:.0f} x {sW:.0f} mm sheet")
+            pieces.append(e)
+        drafts.remove(d)
+        drafts.extend(pieces)
+        old = [j for j in joints if d.key in (j.a, j.b)]
+        for j in old:
+            joints.remove(j)
+            for e in pieces:
+                other = j.b if j.a == d.key else j.a
+                o = by_key(drafts, other)
+                if _touch(e, o, tol) and np.all(np.minimum(e.hi, o.hi) - np.maximum(e.lo, o.lo) > -tol):
+                    joints.append(Joint(e.key if j.a == d.key else j.a,
+                                        e.key if j.b == d.key else j.b, j.axis, j.side, j.source))
+        _diag(diags, "I130", f"the {d.name} is made of {n} pieces to fit the "
+                             f"{mat.name} sheets", [e.key for e in pieces])
+
+
 # ---------------------------------------------------------------- verification
 
 SAG_SPAN_MM = {"particleboard": 610.0, "mdf": 610.0, "plywood": 762.0, "solid": 914.0}  # rules.md
@@ -701,6 +768,7 @@ def infer(analysis, config: Config, material: str | None = None) -> SizedKit:
     fit(drafts, joints, pitch, diags, exact=_exactness(analysis))
     remove_overlaps(drafts, joints, diags)
     add_drawer_boxes(drafts, config, joints, diags)
+    split_oversize(drafts, joints, config, tol, diags)
     _qualify(drafts)
     verify(drafts, config, object_type, diags)
     steps = _steps(parse, drafts)
