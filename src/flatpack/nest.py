@@ -18,18 +18,26 @@ does (it is always rotated).  Without grain a part may turn 90 degrees.
 
 Frames.  A sheet's x runs along its length, y along its width, the origin at a
 corner of the untrimmed sheet.  A placement (x, y) is the corner of the part's
-rectangle nearest that origin.  Unrotated, part point (px, py) lies at
-(x + px, y + py).  Rotated (the part's length runs along the sheet's width),
-the part turned a quarter turn counter-clockwise: (px, py) lies at
-(x + W - py, y + px), W the part's cut width.  The part is cut top face up.
+cut rectangle nearest that origin.  With (u, v) a point of the cut rectangle
+relative to its own corner (the part frame less the banding on the left and
+front edges, see ``export_dxf.band_offsets``): unrotated, (u, v) lies at
+(x + u, y + v); rotated (the part's length runs along the sheet's width), the
+part turned a quarter turn counter-clockwise, at (x + W - v, y + u), W the cut
+width.  The part is cut top face up.  ``utilization`` is the parts' cut area
+over the whole sheet's area.
 
-Determinism (kit-format.md).  packingsolver runs in
-``OptimizationMode.NotAnytimeSequential``: one thread, every algorithm run in a
-fixed order with fixed queue sizes and no time limit, so the layout depends
+Determinism (kit-format.md).  packingsolver runs its tree search alone, with a
+fixed beam width and no time limit, in ``OptimizationMode.NotAnytimeSequential``
+(one thread, documented by packingsolver as deterministic): the layout depends
 only on the input, never on the machine's load (the anytime mode under a time
-limit returns fewer or even no bins on a busy machine).  The effort is chosen
-from the number of parts, so large kits stay fast.  Sheet ids follow the
-material names, then the sheets' contents; placements are sorted.
+limit returns fewer or even no bins on a busy machine).  With these settings
+``NotAnytimeDeterministic`` gives the very same layouts (checked on 30- and
+60-part kits), on several threads and somewhat slower; left to choose its own
+algorithms it runs every one of them to its end: 3.4 s instead of 0.2 s for a
+30-part kit, for the same sheets.  The beam width is chosen from the number of
+parts (``QUEUE_SIZES``), so large kits stay fast; the config's ``time_limit_s``
+is not used.  Sheet ids follow the material names, then the sheets' contents
+(fullest first); placements are sorted by y, then x.
 """
 
 from __future__ import annotations
@@ -50,6 +58,12 @@ MODES = ("guillotine", "free")
 UNITS_PER_MM = 10
 # guillotine patterns: 3 stages (rip, cross-cut, trim strip), the usual panel-saw plan
 NUMBER_OF_STAGES = 3
+# tree-search beam width by number of parts: (up to n parts, queue size); the
+# free-placement search costs about four times as much per node
+QUEUE_SIZES = {
+    "guillotine": ((30, 1024), (60, 256), (120, 64), (10**9, 16)),
+    "free": ((20, 1024), (40, 256), (80, 64), (10**9, 16)),
+}
 
 
 @dataclass(frozen=True)
@@ -113,8 +127,8 @@ def nest(kit: Kit, config, *, kerf_mm: float | None = None, trim_mm: float | Non
             area = 0.0
             for idx, x, y, rot in content:
                 it = items[idx]
-                placements.append(Placement(part=it.part, x_mm=_mm(x) + s.trim_mm,
-                                            y_mm=_mm(y) + s.trim_mm, rotated=rot))
+                placements.append(Placement(part=it.part, x_mm=round(_mm(x) + s.trim_mm, 4),
+                                            y_mm=round(_mm(y) + s.trim_mm, 4), rotated=rot))
                 area += it.area_mm2
             placements.sort(key=lambda p: (p.y_mm, p.x_mm, p.part))
             layouts.append((area, placements))
@@ -253,20 +267,19 @@ def _solve_group(stock: _Stock, items: tuple[_Item, ...], s: NestSettings):
     return tuple(bins), max(int(ps_bound), area_bound)
 
 
-def _effort(n_items: int) -> dict:
-    """Queue sizes of packingsolver's not-anytime algorithms, from the number of parts.
+def _queue_size(mode: str, n_items: int) -> int:
+    """The beam width of packingsolver's tree search, from the number of parts.
 
     A function of the input only (never of the clock), so the result stays
-    deterministic while large kits stay fast.
+    deterministic while large kits stay fast: measured on 2 loaded cores, a
+    30-part kit takes under 2 s, a 100-part kit about 10 s (most of it
+    packingsolver's lower bound, which it computes for up to 100 parts).
     """
-    if n_items <= 40:
-        return {}
-    if n_items <= 80:
-        return {"not_anytime_tree_search_queue_size": 512,
-                "not_anytime_sequential_single_knapsack_subproblem_tree_search_queue_size": 512}
-    return {"not_anytime_tree_search_queue_size": 128,
-            "not_anytime_sequential_single_knapsack_subproblem_tree_search_queue_size": 128,
-            "not_anytime_sequential_value_correction_number_of_iterations": 8}
+    limits = QUEUE_SIZES[mode]
+    for n_max, q in limits:
+        if n_items <= n_max:
+            return q
+    return limits[-1][1]
 
 
 @lru_cache(maxsize=32)
@@ -277,7 +290,7 @@ def _run(mode: str, bin_w: int, bin_h: int, gap: int,
 
     n_items = sum(c for _, c in type_items)
     if n_items == 0:
-        return [], 0
+        return (), 0
     if mode == "guillotine":
         import packingsolver.rectangleguillotine as m
     else:
@@ -303,8 +316,13 @@ def _run(mode: str, bin_w: int, bin_h: int, gap: int,
     par.optimization_mode = ps.OptimizationMode.NotAnytimeSequential
     par.verbosity_level = 0
     par.messages_to_stdout = False
-    for k, v in _effort(n_items).items():
-        setattr(par, k, v)
+    # the tree search alone, with a fixed beam: the other algorithms (sequential
+    # value correction, column generation) cost ten times more for the same
+    # sheet counts on furniture kits; the instance reductions cost seconds in
+    # the rectangle solver and change nothing here
+    par.use_tree_search = True
+    par.not_anytime_tree_search_queue_size = _queue_size(mode, n_items)
+    par.reduction_parameters.reduce = False
     out = m.optimize(instance, par)
     sol = out.solution
     if not sol.feasible() or sol.number_of_items() != n_items:
@@ -335,4 +353,4 @@ def _run(mode: str, bin_w: int, bin_h: int, gap: int,
         content.sort(key=lambda e: (e[2], e[1], e[0]))
         for _ in range(sb.copies):
             bins.append(tuple(content))
-    return bins, int(out.bin_packing_bound)
+    return tuple(bins), int(out.bin_packing_bound)
