@@ -46,15 +46,45 @@ def choose_pitch(extents_mm, resolution: int | None = None,
     return pitch, notes
 
 
-def surface_voxels(tri_vox: np.ndarray, shape: tuple[int, int, int]) -> np.ndarray:
+def face_components(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(m,) int32: the connected shell each face belongs to.
+
+    Faces are connected through shared vertex indices, as the file has them; a file
+    with no shared vertices at all (STL) is welded by position first.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    f = np.asarray(faces)
+    if len(np.unique(f)) == f.size and len(f) > 1:
+        key = np.round(np.asarray(vertices)[f.ravel()] * 1e6).astype(np.int64)
+        _, inv = np.unique(key, axis=0, return_inverse=True)
+        f = inv.reshape(f.shape)
+    n = int(f.max()) + 1 if f.size else 0
+    m = len(f)
+    rows = np.repeat(np.arange(m), 3)
+    graph = coo_matrix((np.ones(3 * m), (rows, f.ravel())), shape=(m, n)).tocsr()
+    adj = (graph @ graph.T).tocoo()
+    _, labels = connected_components(adj, directed=False)
+    return labels.astype(np.int32)
+
+
+def surface_voxels(tri_vox: np.ndarray, shape: tuple[int, int, int],
+                   components: np.ndarray | None = None):
     """Voxels overlapped by triangles.
 
     tri_vox : (m, 3, 3) float64, triangle corners in voxel units (voxel i spans [i, i+1))
-    returns (nx, ny, nz) bool
+    components : (m,) int, the shell of each face (optional)
+    returns (nx, ny, nz) bool; with components also (lowest, highest) shell id per voxel
     """
     occ = np.zeros(shape, dtype=bool)
+    shells = None
+    if components is not None:
+        shells = (np.full(shape, np.iinfo(np.int32).max, dtype=np.int32),
+                  np.full(shape, -1, dtype=np.int32))
+        comp = np.asarray(components, dtype=np.int32)
     if len(tri_vox) == 0:
-        return occ
+        return (occ, shells) if shells is not None else occ
     v0, v1, v2 = tri_vox[:, 0], tri_vox[:, 1], tri_vox[:, 2]
     n = np.cross(v1 - v0, v2 - v0)
     nlen = np.linalg.norm(n, axis=1)
@@ -63,14 +93,16 @@ def surface_voxels(tri_vox: np.ndarray, shape: tuple[int, int, int]) -> np.ndarr
     if not good.all():
         _mark_segments(occ, tri_vox[~good])
     tri_vox, n = tri_vox[good], n[good]
+    comp_good = comp[good] if shells is not None else None
     if len(tri_vox) == 0:
-        return occ
+        return (occ, shells) if shells is not None else occ
     dom = np.argmax(np.abs(n), axis=1)
     for d in range(3):
         sel = dom == d
         if sel.any():
-            _scan_axis(occ, tri_vox[sel], n[sel], d)
-    return occ
+            _scan_axis(occ, tri_vox[sel], n[sel], d, shells,
+                       comp_good[sel] if comp_good is not None else None)
+    return (occ, shells) if shells is not None else occ
 
 
 def _mark_segments(occ, tris):
@@ -89,7 +121,7 @@ def _mark_segments(occ, tris):
         occ[ijk[:, 0], ijk[:, 1], ijk[:, 2]] = True
 
 
-def _scan_axis(occ, tri, n, d):
+def _scan_axis(occ, tri, n, d, shells=None, comp=None):
     """Scan-convert triangles whose normal is dominated by axis d."""
     a, b = [x for x in range(3) if x != d]
     shape = np.array(occ.shape)
@@ -108,11 +140,12 @@ def _scan_axis(occ, tri, n, d):
         stop = int(np.searchsorted(order_end, base + _CHUNK // 4, side="right"))
         stop = max(stop, start + 1)
         _scan_group(occ, tri[start:stop], n[start:stop], lo[start:stop], hi[start:stop],
-                    na[start:stop], nb[start:stop], d, a, b)
+                    na[start:stop], nb[start:stop], d, a, b, shells,
+                    comp[start:stop] if comp is not None else None)
         start = stop
 
 
-def _scan_group(occ, tri, n, lo, hi, na, nb, d, a, b):
+def _scan_group(occ, tri, n, lo, hi, na, nb, d, a, b, shells=None, comp=None):
     ncol = na * nb
     t_idx = np.repeat(np.arange(len(tri)), ncol)
     first = np.repeat(np.cumsum(ncol) - ncol, ncol)
@@ -144,6 +177,11 @@ def _scan_group(occ, tri, n, lo, hi, na, nb, d, a, b):
         hit = _tri_box_overlap(tri[ti[s:s + _CHUNK]], n[ti[s:s + _CHUNK]], c + 0.5)
         c = c[hit]
         occ[c[:, 0], c[:, 1], c[:, 2]] = True
+        if shells is not None:
+            ids = comp[ti[s:s + _CHUNK][hit]]
+            flat = np.ravel_multi_index((c[:, 0], c[:, 1], c[:, 2]), occ.shape)
+            np.minimum.at(shells[0].ravel(), flat, ids)
+            np.maximum.at(shells[1].ravel(), flat, ids)
 
 
 def _tri_box_overlap(tri, n, centre, h=0.5):
@@ -205,15 +243,16 @@ def enclosed(mask: np.ndarray, structure=None, border_axes=(0, 1, 2)) -> np.ndar
     return ~outside[lab]
 
 
-def fill_cavities(surf: np.ndarray, slab: float = 0.2, stick: float = 0.3,
+def fill_cavities(surf: np.ndarray, shells=None, slab: float = 0.2, stick: float = 0.3,
                   tiny_frac: float = 0.06) -> np.ndarray:
     """Fill the closed cavities that are the inside of a part, not of the furniture.
 
-    A cavity (empty voxels that cannot reach the outside) shaped like a slab (its
-    smallest extent at most ``slab`` of the middle one) is a panel's inside; shaped
-    like a stick (middle extent at most ``stick`` of the largest) a leg's or rail's;
-    a cavity under ``tiny_frac`` of the model is a small solid.  A boxy cavity is a
-    compartment closed by doors, a back and panels (a closed cabinet): it stays empty.
+    A cavity (empty voxels that cannot reach the outside) walled by one shell of the
+    mesh is a solid's inside.  So is a cavity shaped like a part, whatever walls it:
+    like a slab (its smallest extent at most ``slab`` of the middle one: a panel),
+    like a stick (middle extent at most ``stick`` of the largest: a leg or rail), or
+    small (under ``tiny_frac`` of the model).  A boxy cavity walled by several shells
+    is a compartment closed by doors, a back and panels: it stays empty.
     """
     holes = enclosed(surf)
     out = surf.copy()
@@ -223,7 +262,14 @@ def fill_cavities(surf: np.ndarray, slab: float = 0.2, stick: float = 0.3,
     lab, _ = ndimage.label(holes)
     for i, sl in enumerate(ndimage.find_objects(lab), start=1):
         a, b, c = sorted(s.stop - s.start for s in sl)
-        if a <= slab * b or b <= stick * c or c <= tiny_frac * big:
+        part_shaped = a <= slab * b or b <= stick * c or c <= tiny_frac * big
+        if not part_shaped and shells is not None:
+            grow = tuple(slice(max(0, s.start - 1), s.stop + 1) for s in sl)
+            cav = lab[grow] == i
+            wall = ndimage.binary_dilation(cav) & surf[grow] & ~cav
+            lo_ids, hi_ids = shells[0][grow][wall], shells[1][grow][wall]
+            part_shaped = bool(len(lo_ids)) and int(lo_ids.min()) == int(hi_ids.max())
+        if part_shaped:
             out[sl] |= lab[sl] == i
     return out
 
@@ -294,7 +340,7 @@ def voxelize(placed: PlacedMesh, *, resolution: int | None = None,
     origin = vmin - 1.5 * pitch_mm
     shape = tuple(int(math.floor((vmax[i] - origin[i]) / pitch_mm)) + 2 for i in range(3))
     tri = (verts[faces] - origin) / pitch_mm
-    surf = surface_voxels(tri, shape)
-    filled = fill_tubes(fill_cavities(surf))
+    surf, shells = surface_voxels(tri, shape, face_components(placed.source.vertices, faces))
+    filled = fill_tubes(fill_cavities(surf, shells))
     return VoxelGrid(filled=frozen_array(filled), surface=frozen_array(surf),
                      origin_mm=frozen_array(origin), pitch_mm=float(pitch_mm), notes=tuple(notes))

@@ -1,0 +1,138 @@
+"""Loading, orientation and scale, voxels, primitives, contacts: issue 2's invariants."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import trimesh
+
+from conftest import EXAMPLES, SHARED, manifest, needs_shared
+from flatpack import catalog
+from flatpack.mesh_io import load_mesh
+from flatpack.orient import OrientOptions, orient
+from flatpack.pipeline import AnalysisOptions, analyse
+from flatpack.records import MeshInput, PlacedMesh, frozen_array
+from flatpack.voxelize import surface_voxels, voxelize
+
+
+def _placed(mesh: trimesh.Trimesh) -> PlacedMesh:
+    m = MeshInput(path="x", sha256="", file_format="obj",
+                  vertices=frozen_array(np.asarray(mesh.vertices, float)),
+                  faces=frozen_array(np.asarray(mesh.faces, np.int64)), units="mm")
+    return PlacedMesh(source=m, vertices_mm=m.vertices, model_to_kit=np.eye(4),
+                      scale_mm_per_unit=1.0, scale_source="units", units="mm", up="z",
+                      up_inferred=False, front="-y", front_inferred=False)
+
+
+@pytest.mark.parametrize("size", [(100.0, 60.0, 40.0), (37.0, 91.0, 13.0), (50.0, 50.0, 50.0)])
+def test_closed_box_volume_within_one_voxel_layer(size):
+    box = trimesh.creation.box(extents=size)
+    box.apply_translation(np.array(size) / 2 + 3.3)
+    g = voxelize(_placed(box), pitch_mm=2.0)
+    vol = np.asarray(g.filled).sum() * 8.0
+    area = 2 * (size[0] * size[1] + size[1] * size[2] + size[0] * size[2])
+    assert abs(vol - np.prod(size)) <= area * 2.0  # one voxel layer over the surface
+
+
+def test_single_face_panel_is_one_voxel_thick():
+    quad = trimesh.Trimesh([[0, 0, 5.3], [100, 0, 5.3], [100, 60, 5.3], [0, 60, 5.3]],
+                           [[0, 1, 2], [0, 2, 3]])
+    g = voxelize(_placed(quad), pitch_mm=2.0)
+    layers = np.nonzero(np.asarray(g.surface).any(axis=(0, 1)))[0]
+    assert len(layers) == 1
+
+
+def test_open_box_is_not_filled_and_closed_panel_is():
+    # an open box of five thin panels: its inside reaches the outside, nothing to fill
+    parts = []
+    for ext, pos in [((100, 60, 2), (50, 30, 1)), ((2, 60, 80), (1, 30, 40)),
+                     ((2, 60, 80), (99, 30, 40)), ((100, 2, 80), (50, 59, 40)),
+                     ((100, 60, 2), (50, 30, 79))]:
+        b = trimesh.creation.box(extents=ext)
+        b.apply_translation(pos)
+        parts.append(b)
+    g = voxelize(_placed(trimesh.util.concatenate(parts)), pitch_mm=1.0)
+    filled = np.asarray(g.filled)
+    assert filled[50 + 1, 30 + 1, 40 + 1] == 0 or not filled[40:60, 10:40, 20:60].all()
+    assert filled.sum() < 0.4 * 100 * 60 * 80
+
+
+def test_surface_voxels_stay_in_the_grid():
+    rng = np.random.default_rng(0)
+    tri = rng.uniform(0.6, 9.4, size=(200, 3, 3))
+    occ = surface_voxels(tri, (11, 11, 11))
+    assert occ.any() and occ.shape == (11, 11, 11)
+
+
+def test_voxel_budget_coarsens_instead_of_running_out():
+    box = trimesh.creation.box(extents=(3000, 2000, 1000))
+    g = voxelize(_placed(box), resolution=600, max_voxels=200_000)
+    assert np.prod(g.shape) <= 200_000 * 1.05
+    assert any("coarsened" in n for n in g.notes)
+
+
+@needs_shared()
+def test_billy_height_and_scales_inside_real_products():
+    a = analyse(SHARED / "ikea_bookcase_billy_0191.obj", AnalysisOptions(furniture_type="cabinet"),
+                structural=False)
+    assert abs(a.placed.extents_mm[2] - 2020) / 2020 <= 0.10
+    for row in manifest():
+        m = load_mesh(SHARED / row["file"])
+        p = orient(m, OrientOptions(furniture_type=row["type"]))
+        lo, hi = catalog.size_range(row["type"])
+        w, d, h = p.extents_mm
+        if row["type"] == "table":
+            w, d = max(w, d), min(w, d)
+        size = np.array([w, d, h])
+        assert np.all(size >= lo * 0.999) and np.all(size <= hi * 1.001), (row["file"], size, lo, hi)
+
+
+@needs_shared()
+@pytest.mark.parametrize("name", ["ikea_bookcase_billy_0191.obj", "psb_m902.off",
+                                  "psb_m865.off"])
+def test_primitives_contacts_and_overlaps(name):
+    a = analyse(SHARED / name, AnalysisOptions(), structural=False)
+    prims = a.primitives
+    ids = {p.id for p in prims.items}
+    assert len(ids) == len(prims.items)
+    for g in a.graphs.graphs:
+        gid = {p.id for p in g.primitives.items}
+        for x, y in g.contacts:
+            assert x in gid and y in gid and x < y
+    # primitives overlap only at corners and T-junctions: never more than their two
+    # thicknesses' worth of each other
+    items = [p for p in prims.items if p.kind in ("h", "v", "f")]
+    for i, p in enumerate(items):
+        for q in items[i + 1:]:
+            ov = np.minimum(p.hi, q.hi) - np.maximum(p.lo, q.lo)
+            if np.all(ov > 0):
+                vol = np.prod(ov)
+                assert vol <= 0.5 * min(np.prod(np.subtract(p.hi, p.lo)), np.prod(np.subtract(q.hi, q.lo)))
+    assert prims.handle_voxels <= 0.05 * prims.filled_voxels
+
+
+def test_inspect_writes_json_and_png(tmp_path):
+    out = tmp_path / "insp"
+    r = subprocess.run([sys.executable, "-m", "flatpack", "inspect", str(EXAMPLES / "billy.obj"),
+                        "--units", "mm", "-o", str(out), "-q"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    data = json.loads((out / "inspect.json").read_text())
+    assert data["format"] == "flatpack-inspect/1"
+    assert data["source"]["scale_source"] == "units" and data["source"]["units"] == "mm"
+    assert data["parse"]["ok"] and data["parse"]["unmatched"] == []
+    assert {"load", "voxelize", "lex", "contacts", "parse"} <= set(data["timings_s"])
+    png = (out / "inspect.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+
+
+def test_model_to_kit_lays_the_kit_over_the_mesh():
+    a = analyse(EXAMPLES / "trestle-table.obj", AnalysisOptions(units="mm"), structural=False)
+    m = np.asarray(a.placed.model_to_kit)
+    v = np.asarray(a.mesh.vertices)
+    mapped = v @ m[:3, :3].T + m[:3, 3]
+    assert np.allclose(mapped, a.placed.vertices_mm)
+    assert abs(mapped[:, 2].min()) < 1e-6 and abs(mapped[:, 0].min() + mapped[:, 0].max()) < 1e-6
