@@ -537,13 +537,25 @@ def join(sized: SizedKit, config: Config, *, name: str, source: dict) -> Kit:
                                positions_mm=c.positions_mm, axis=c.axis, joint=c.joint,
                                evidence=c.evidence))
     steps = _steps(sized, j, pid, labels)
-    diags = [Diagnostic(**d) for d in sized.diagnostics + j.diags]
+    diags = [_named(d, pid, labels) for d in sized.diagnostics + j.diags]
     used = sorted({p.material for p in parts if p.material in config.materials})
     return Kit(name=name, object_type=sized.object_type, source=source, grammar=sized.grammar,
                parts=tuple(parts), connectors=tuple(conns), steps=tuple(steps),
                diagnostics=tuple(diags),
                materials={m: config.material(m).to_json() for m in used},
                tool_version=__version__)
+
+
+def _named(d: dict, pid: dict, labels: dict) -> Diagnostic:
+    """Diagnostics name parts by their labels and ids, not by the drafts' keys."""
+    import re
+
+    def sub(m):
+        k = m.group(0)
+        return labels.get(k, k)
+    msg = re.sub(r"\b[pg]\d+\b", sub, d["message"])
+    parts = tuple(pid.get(k, k) for k in d.get("parts", ()))
+    return Diagnostic(code=d["code"], stage=d["stage"], message=msg, parts=parts)
 
 
 def _steps(sized: SizedKit, j: Joiner, pid: dict, labels: dict) -> list[Step]:
