@@ -270,6 +270,25 @@ WHEEL_DIAMETERS = (40.0, 50.0, 75.0, 100.0, 125.0)  # common castor sizes (tool 
 ROUND_LEG_DIAMETERS = (25.0, 30.0, 35.0, 40.0, 50.0, 60.0, 80.0)
 
 
+def _stock_for(default, modelled: float, config: Config, slack: float = 0.35):
+    """The sheet for a modelled thickness: the nearest of the default's kind, else the
+    nearest sheet of any kind, when within ``slack`` of the model; None when the model is
+    thicker than every sheet."""
+    def nearest(mats):
+        return min(mats, key=lambda m: (abs(m.thickness_mm - modelled), m.thickness_mm))
+    sheets = [m for m in config.materials.values() if m.kind not in ("solid",)]
+    same = nearest([m for m in sheets if m.kind == default.kind])
+    if abs(same.thickness_mm - modelled) <= slack * modelled or modelled <= same.thickness_mm:
+        return same, f"{modelled:.0f} mm in the model, the nearest {same.kind} stock"
+    anyk = nearest(sheets)
+    if abs(anyk.thickness_mm - modelled) <= slack * modelled:
+        return anyk, (f"{modelled:.0f} mm in the model, thicker than {default.kind} stock: "
+                      f"the nearest sheet, {anyk.kind}")
+    if modelled > max(m.thickness_mm for m in sheets):
+        return None, ""
+    return same, f"{modelled:.0f} mm in the model, the nearest {same.kind} stock"
+
+
 def assign_materials(drafts: list[Draft], config: Config, object_type: str, diags: list,
                      material_override: str | None = None) -> None:
     for d in drafts:
@@ -292,16 +311,20 @@ def assign_materials(drafts: list[Draft], config: Config, object_type: str, diag
                 d.thin_axis = int(np.argmin(d.size))  # a stick-like primitive cut from sheet
             modelled = float(d.size[d.thin_axis])
             thin_model = d.surface_only or modelled < 0.6 * mat.thickness_mm
+            how = "surface only in the model: the stock default"
             if not thin_model and not material_override:
-                # a modelled thickness picks the nearest stock sheet of the same kind
-                same = [m for m in config.materials.values() if m.kind == mat.kind]
-                near = min(same, key=lambda m: (abs(m.thickness_mm - modelled), m.thickness_mm))
-                if abs(near.thickness_mm - modelled) < abs(mat.thickness_mm - modelled):
-                    mat = near
+                mat, how = _stock_for(mat, modelled, config)
+                if mat is None:  # thicker than any sheet: a glued-up solid board
+                    d.supply = "solid"
+                    solid = config.material(config.stock["solid"])
+                    d.material = solid.name
+                    d.thickness_mm = snap_solid(modelled, 1.0, 12.0)
+                    d.section_mm = ()
+                    d.evidence.append(f"{d.thickness_mm:g} mm solid {solid.name}: {modelled:.0f} mm "
+                                      "in the model, thicker than every sheet")
+                    continue
             d.material = mat.name
             d.thickness_mm = mat.thickness_mm
-            how = ("surface only in the model: the stock default" if thin_model
-                   else f"{modelled:.0f} mm in the model, the nearest {mat.kind} stock")
             d.evidence.append(f"{mat.thickness_mm:g} mm: {stock} stock {mat.name} ({how})")
         elif supply == "solid":
             mat = config.material(config.stock["solid"])
