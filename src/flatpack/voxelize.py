@@ -36,9 +36,12 @@ def choose_pitch(extents_mm, resolution: int | None = None,
     res = int(resolution or VOXELS.resolution)
     res = max(VOXELS.min_resolution, min(res, VOXELS.max_resolution))
     pitch = float(ext.max()) / res
-    count = np.prod(np.ceil(ext / pitch) + 3)
-    if count > max_voxels:
-        pitch *= (count / max_voxels) ** (1 / 3) * 1.01
+
+    def count(p):  # the grid voxelize() makes: one voxel of margin, centres on the faces
+        return float(np.prod(np.floor(ext / p + 1.5) + 2))
+    if count(pitch) > max_voxels:
+        while count(pitch) > max_voxels:
+            pitch *= max(1.01, (count(pitch) / max_voxels) ** (1 / 3))
         notes.append(
             f"voxel grid coarsened to pitch {pitch:.3g} mm to stay under {max_voxels:,} voxels"
         )
