@@ -392,6 +392,22 @@ def _hole_key(h):
             round(h.depth_mm, 2), h.through, h.kind)
 
 
+def _banding_words(w, p) -> str:
+    """Banded edges by length, as a maker reads them: the front and back faces of the part
+    frame are its long edges (along L), left and right its short ones (along W)."""
+    faces = set(p.edge_banding)
+    if {"front", "back", "left", "right"} <= faces:
+        return w.band_all
+    out = []
+    n_long = len(faces & {"front", "back"})
+    n_short = len(faces & {"left", "right"})
+    if n_long:
+        out.append(w.band_long.format(count=n_long, length=num(p.size_mm[0])))
+    if n_short:
+        out.append(w.band_short.format(count=n_short, length=num(p.size_mm[1])))
+    return w.band_join.join(out)
+
+
 def part_groups(kit: Kit) -> list[list[Part]]:
     """Identical parts (shape, supply, sizes, material, banding, holes, outline) together."""
     groups: dict = {}
@@ -570,8 +586,8 @@ def _parts_pages(ctx: _Ctx) -> list[Page]:
                                 "small"))
             y -= ctx.t.text.small.size_pt * PT_MM * 1.45
             if p.edge_banding:
-                faces = ", ".join(ctx.w.face(f) for f in p.edge_banding)
-                els.append(ctx.text((tx, y), ctx.w.part_banding.format(faces=faces), "small"))
+                els.append(ctx.text((tx, y), ctx.w.part_banding.format(
+                    edges=_banding_words(ctx.w, p)), "small"))
             els.append(ctx.text((r.right - 4, r.y + r.h / 2 - ctx.height("quantity") / 2), qty,
                                 "quantity", anchor="end"))
         pages.append(Page("parts", ctx.size, title, tuple(els),
