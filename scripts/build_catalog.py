@@ -19,8 +19,8 @@ CABINET_CATEGORIES = {
     "Sideboards, buffets & console tables",
 }
 TABLE_CATEGORIES = {"Tables & desks"}
-# products in "Tables & desks" that are not tables (a pouffe, a mirror unit)
-NOT_TABLES = re.compile(r"pouffe|mirror|nest of tables", re.I)
+# products in "Tables & desks" that are not tables (a pouffe, a set of tables without sizes)
+NOT_TABLES = re.compile(r"pouffe|nest of tables", re.I)
 
 # part names in the facts -> our part types
 PART_TYPES = {

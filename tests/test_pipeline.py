@@ -88,7 +88,16 @@ def test_billy_height_and_scales_inside_real_products():
         if row["type"] == "table":
             w, d = max(w, d), min(w, d)
         size = np.array([w, d, h])
-        assert np.all(size >= lo * 0.999) and np.all(size <= hi * 1.001), (row["file"], size, lo, hi)
+        # proportions no real product of the type has cannot fit the range on every axis:
+        # then the scale splits the difference, the worst axis as little out as possible
+        e = np.array(p.extents_mm, float) / p.scale_mm_per_unit
+        if row["type"] == "table":
+            e[:2] = sorted(e[:2], reverse=True)
+        s_min, s_max = np.max(lo / e), np.min(hi / e)
+        if s_min <= s_max:
+            assert np.all(size >= lo * 0.999) and np.all(size <= hi * 1.001), (row["file"], size)
+        else:
+            assert abs(p.scale_mm_per_unit - np.sqrt(s_min * s_max)) <= 0.01 * p.scale_mm_per_unit
 
 
 @needs_shared()

@@ -326,6 +326,15 @@ def orient(mesh: MeshInput, options: OrientOptions = OrientOptions()) -> PlacedM
     frame = principal_frame(verts, faces) if options.align else None
     align_deg = 0.0
     if frame is not None:
+        # square the model only when that tightens its box: a model on the axes with
+        # diagonal braces would otherwise be turned onto its braces
+        used0 = verts[np.unique(faces)]
+        vol0 = float(np.prod(used0.max(0) - used0.min(0)))
+        rot = used0 @ frame.T
+        vol1 = float(np.prod(rot.max(0) - rot.min(0)))
+        if vol1 > 0.98 * vol0:
+            frame = None
+    if frame is not None:
         align_deg = math.degrees(math.acos(np.clip((np.trace(frame) - 1) / 2, -1, 1)))
         verts_a = verts @ frame.T
         notes.append(f"model squared to its main face directions (rotated {align_deg:.1f} deg)")
@@ -423,9 +432,26 @@ def _scale(mesh, options, ext_kit, notes):
         return UNIT_MM[units], "units", units, [f"file unit {units}"], ftype
     s, ev, type_hint = infer_scale(ext_kit, ftype)
     lo, hi = catalog.size_range(type_hint)
+    # the size must lie inside the range of real products of the type, axis by axis
+    dims = np.array(ext_kit, dtype=float)
+    if type_hint == "table":
+        dims[:2] = sorted(dims[:2], reverse=True)
+    s_min = float(np.max(lo / dims))
+    s_max = float(np.min(hi / dims))
+    if s_min <= s_max and not (s_min <= s <= s_max):
+        clamped = min(max(s, s_min), s_max)
+        ev.insert(0, f"scale {s:.4g} clamped to {clamped:.4g} mm/unit to keep every dimension "
+                     f"inside the range of real {type_hint}s")
+        s = clamped
+    elif s_min > s_max:
+        s = float(np.sqrt(s_min * s_max))
+        notes.append(f"no real {type_hint} has these proportions; the scale keeps the size "
+                     "as close to the range of real products as it can")
     for unit, mm in UNIT_MM.items():
         size = ext_kit * mm
-        in_range = bool(np.all(size >= lo * 0.8) and np.all(size <= hi * 1.25))
+        if type_hint == "table":
+            size = np.array([max(size[0], size[1]), min(size[0], size[1]), size[2]])
+        in_range = bool(np.all(size >= lo) and np.all(size <= hi))
         if in_range and abs(math.log(mm / s)) < math.log(1.15):
             notes.append(f"the size fits real {type_hint}s when read as {unit}")
             return mm, "inferred", "none", [f"read as {unit}"] + ev[:3], type_hint
