@@ -249,10 +249,6 @@ def test_full_disk(tmp_path, monkeypatch, capsys, fast_kit, command, n_ok):
     assert tree(tmp_path) == before
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "observed: exit 1 'flatpack: internal error in kit: OSError: [Errno 28] No space left on "
-    "device: '.../.OUT.tmp-xxxx/kit.json' (run with -v for the traceback and report it)': a full "
-    "disk is reported as a bug of flatpack, naming the hidden temporary file"))
 def test_full_disk_message_is_not_an_internal_error(tmp_path, monkeypatch, capsys, fast_kit):
     _enospc_after(monkeypatch, 0)
     out = earlier_out(tmp_path)
@@ -324,10 +320,6 @@ def test_hostile_labels_and_materials_stay_inside_out(tmp_path):
         assert all(part == safe_name(part) for part in p.relative_to(out).parts), p
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "observed: two part labels that differ only in characters safe_name replaces "
-    "('A1/x' and 'A1-x') both become cut/A1-x.dxf: export_dxf writes the second over the "
-    "first without a word (only export_step checks that file names are unique)"))
 def test_labels_colliding_after_safe_name_are_not_overwritten(tmp_path):
     from dataclasses import replace
 
@@ -352,10 +344,6 @@ def test_labels_colliding_after_safe_name_are_not_overwritten(tmp_path):
 
 # ----------------------------------------------------------------- where OUT points
 
-@pytest.mark.xfail(strict=True, reason=(
-    "observed: exit 0, and the folder given as -o, which held the input model and a notes "
-    "file, is replaced by the output: the model and the notes are deleted (OutDir.__exit__ "
-    "moves any existing OUT aside and rmtree()s it)"))
 def test_out_holding_the_input_is_not_deleted(tmp_path):
     proj = tmp_path / "proj"
     proj.mkdir()
@@ -366,10 +354,6 @@ def test_out_holding_the_input_is_not_deleted(tmp_path):
     assert model.exists() and (proj / "notes.txt").exists(), (code, sorted(os.listdir(proj)))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "observed: exit 0: an existing regular file given as -o is renamed to a hidden "
-    "'.afile.old-xxxx' (rmtree cannot delete a file and ignores the error) and replaced by "
-    "the output folder"))
 def test_out_that_is_a_file_is_refused(tmp_path, fast_kit, capsys):
     target = tmp_path / "afile"
     target.write_text("user data\n")
@@ -381,10 +365,6 @@ def test_out_that_is_a_file_is_refused(tmp_path, fast_kit, capsys):
 
 # ----------------------------------------------------------------- kit.json content
 
-@pytest.mark.xfail(strict=True, reason=(
-    "observed: dumps({'notes': ['under 24,000,000 voxels']}) reads back as "
-    "['under 24, 000, 000 voxels']: outdir._collapse splits one-line lists at every comma, "
-    "also inside strings (seen in inspect.json notes at --resolution 600)"))
 def test_dumps_keeps_strings_with_commas():
     payload = {"notes": ["voxel grid coarsened to stay under 24,000,000 voxels", "a,b"],
                "xs": [1.5, 2.0]}

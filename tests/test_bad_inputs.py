@@ -388,14 +388,12 @@ CASES = [
     Case("obj-nan", _mesh_case("nan.obj", _with_bad_vertex(float("nan"))), 3,
          "nan.obj: 1 vertices have non-finite coordinates"),
     Case("obj-inf", _mesh_case("inf.obj", _with_bad_vertex(float("inf"))), 3,
-         "inf.obj: 1 vertices have non-finite coordinates", xfail=_INF_WARNING),
+         "inf.obj: 1 vertices have non-finite coordinates"),
     Case("stl-nan", lambda d: _inspect(write(d, "nan.stl", stl_binary(
         *(lambda v, f: (np.where(np.arange(8)[:, None] == 3, np.nan, v), f))(*cabinet_box())))),
         3, "nan.stl: 4 vertices have non-finite coordinates"),
     Case("obj-near-float-max", _mesh_case("overflow.obj", lambda: obj_text(
-        (cabinet_box()[0] / 2020 - 0.5) * 3e308, cabinet_box()[1])), 3, "overflow.obj",
-        xfail=_INF_WARNING.replace("exit 3", "exit 3 ('non-finite coordinates', although the "
-                                   "file's numbers are finite)")),
+        (cabinet_box()[0] / 2020 - 0.5) * 3e308, cabinet_box()[1])), 3, "overflow.obj"),
     Case("size-1e-9-units", _mesh_case("tiny.obj", lambda: obj_text(
         box((0, 0, 0), (0.4, 0.3, 1.0))[0] * 1e-9, box((0, 0, 0), (1, 1, 1))[1])), 3,
         "tiny.obj: implausible size"),
@@ -463,7 +461,7 @@ CASES = [
     Case("size-mm-malformed", lambda d: _kit(_copy_example(d), "--size-mm", "80x28"), 2,
          "flatpack: error: argument --size-mm"),
     Case("size-mm-zero", lambda d: _kit(_copy_example(d), "--size-mm", "0x280x740"), 2,
-         "--size-mm: '0x280x740': sizes must be positive"),
+         "--size-mm: '0x280x740': a real size is between"),
     Case("size-mm-two-dots", lambda d: _kit(_copy_example(d), "--size-mm", "1..2x3x4"), 2,
          "--size-mm"),
     Case("scale-negative", lambda d: _kit(_copy_example(d), "--scale", "-1"), 2,
@@ -482,27 +480,13 @@ CASES = [
                                                   "--material", "unobtainium"), 2,
          "--material 'unobtainium': not a material of the config"),
     Case("size-mm-infinite", lambda d: _kit(_copy_example(d), "--size-mm",
-                                            "1" + "0" * 400 + "x280x740"), 2, "--size-mm",
-         xfail="observed: exit 1; the first line is numpy's 'RuntimeWarning: invalid value "
-               "encountered in divide' (orient.py, scale from --size-mm), then 'flatpack: internal error in kit: "
-               "ValueError: cannot convert float NaN to integer': cli._size accepts a width "
-               "that float() makes infinite"),
+                                            "1" + "0" * 400 + "x280x740"), 2, "--size-mm"),
     Case("height-mm-1e300", lambda d: _kit(_copy_example(d), "--height-mm", "1e300"), 2,
-         "--height-mm", max_s=5,
-         xfail="observed: the run never ends: numpy overflow RuntimeWarnings, then "
-               "joints.spread() builds a list of ~1e298 dowel positions for a 1e300 mm joint "
-               "(memory grows ~50 MB/s; killed here after 15 s). Earlier today the same run "
-               "ended with exit 5 'part tabletop (p1) is 2175675675...(300 digits) mm'"),
+         "--height-mm", max_s=5),
     Case("height-mm-1e-300", lambda d: _kit(_copy_example(d), "--height-mm", "1e-300"), 2,
-         "--height-mm",
-         xfail="observed: exit 4 'no derivation as any known furniture type: the parts do not "
-               "fit together as any rule says': a 1e-300 mm table is a usage error"),
+         "--height-mm"),
     # --- formats the spec lists
-    Case("valid-3mf", lambda d: _inspect(write(d, "billy.3mf", threemf_bytes(*billy()))), 0, "",
-         xfail="observed: exit 3 'flatpack: billy.3mf: cannot be read as 3MF: "
-               "ModuleNotFoundError: No module named 'lxml'': kit-format.md promises 3MF (and "
-               "DAE, which needs pycollada) but neither dependency is installed, and the "
-               "message blames the file"),
+    Case("valid-3mf", lambda d: _inspect(write(d, "billy.3mf", threemf_bytes(*billy()))), 0, ""),
     # --- grammar files
     Case("grammar-with-errors", lambda d: ["check-grammar", write(d, "bad.toml", bad_grammar_text())],
          3, "bad.toml: 5 problems in the grammar",

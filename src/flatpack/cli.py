@@ -20,14 +20,39 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"flatpack: error: {message}\n{self.format_usage()}")
 
 
+# a piece of furniture is between 1 cm and 20 m on every side
+MIN_SIZE_MM, MAX_SIZE_MM = 10.0, 20_000.0
+
+
 def _size(text: str):
     m = re.fullmatch(r"\s*([\d.]+)\s*[x×]\s*([\d.]+)\s*[x×]\s*([\d.]+)\s*", text)
     if not m:
         raise argparse.ArgumentTypeError(f"{text!r}: give the size as WxDxH in mm, e.g. 800x280x2020")
-    vals = tuple(float(v) for v in m.groups())
-    if min(vals) <= 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: sizes must be positive")
+    try:
+        vals = tuple(float(v) for v in m.groups())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: give the size as WxDxH in mm") from None
+    for v in vals:
+        _plausible(v, text)
     return vals
+
+
+def _plausible(v: float, text: str) -> float:
+    if not (MIN_SIZE_MM <= v <= MAX_SIZE_MM):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: a real size is between {MIN_SIZE_MM:g} mm and {MAX_SIZE_MM:g} mm")
+    return v
+
+
+def _height(text: str) -> float:
+    return _plausible(_positive(text), text)
+
+
+def _scale(text: str) -> float:
+    v = _positive(text)
+    if not (1e-6 <= v <= 1e9):
+        raise argparse.ArgumentTypeError(f"{text!r}: a scale between 1e-6 and 1e9 mm per unit")
+    return v
 
 
 def _positive(text: str) -> float:
@@ -59,10 +84,10 @@ def _analysis_args(p: argparse.ArgumentParser) -> None:
                    default="auto", help="cabinet: all storage furniture; table: tables and desks")
     g.add_argument("--units", choices=["auto", "mm", "cm", "m", "in"], default="auto",
                    help="the file's unit, when it has one")
-    g.add_argument("--scale", type=_positive, metavar="MM_PER_UNIT",
+    g.add_argument("--scale", type=_scale, metavar="MM_PER_UNIT",
                    help="the scale, when the file has no unit")
     size = g.add_mutually_exclusive_group()
-    size.add_argument("--height-mm", type=_positive, metavar="H", help="the real height")
+    size.add_argument("--height-mm", type=_height, metavar="H", help="the real height")
     size.add_argument("--size-mm", type=_size, metavar="WxDxH", help="the real size")
     g.add_argument("--up", choices=AXIS_CHOICES, default="auto")
     g.add_argument("--front", choices=AXIS_CHOICES, default="auto")
@@ -99,6 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("-o", "--out", metavar="OUT")
     _analysis_args(i)
     i.add_argument("--no-png", action="store_true", help="skip inspect.png")
+    i.add_argument("--config", metavar="FILE", help="limits (max_faces, max_voxels) from a config")
     _verbosity(i)
 
     c = sub.add_parser("check-grammar", help="validate grammar files")
@@ -141,13 +167,22 @@ def default_out(model: str, command: str) -> Path:
 
 
 def cmd_inspect(args) -> int:
-    from .outdir import OutDir
+    from .outdir import OutDir, check_target
     from .pipeline import Timer, analyse, inspect_payload
 
-    timer = Timer()
-    a = analyse(args.model, _options(args), timer, structural=_HAVE_PARSE)
     out = Path(args.out) if args.out else default_out(args.model, "inspect")
-    with OutDir(out) as od:
+    check_target(out, [args.model])
+    options = _options(args)
+    if args.config:
+        from dataclasses import replace
+
+        from .config import load_config
+        lim = load_config(args.config).limits
+        options = replace(options, max_faces=int(lim.get("max_faces", options.max_faces)),
+                          max_voxels=int(lim.get("max_voxels", options.max_voxels)))
+    timer = Timer()
+    a = analyse(args.model, options, timer, structural=_HAVE_PARSE)
+    with OutDir(out, [args.model]) as od:
         od.write_json("inspect.json", inspect_payload(a, timer))
         if not args.no_png:
             from .render import inspect_png
@@ -185,6 +220,11 @@ def cmd_eval(args) -> int:
 
 
 def _setup_logging(args) -> None:
+    import warnings
+    if not getattr(args, "verbose", False):
+        # numpy's overflow and invalid-value warnings about bad input are not for the user:
+        # the clear one-line error that follows is
+        warnings.simplefilter("ignore")
     level = logging.DEBUG if getattr(args, "verbose", False) else (
         logging.WARNING if getattr(args, "quiet", False) else logging.INFO)
     handler = logging.StreamHandler(sys.stderr)
@@ -219,6 +259,15 @@ def main(argv=None) -> int:
         return 130
     except MemoryError:
         print("flatpack: out of memory; try a smaller --resolution", file=sys.stderr)
+        return 1
+    except OSError as exc:  # the disk, not flatpack: a full disk, a read-only folder
+        where = str(getattr(exc, "filename", "") or "")
+        where = re.sub(r"/\.([^/]+)\.tmp-[^/]+", r"/\1", where)  # name OUT, not its temp
+        print(f"flatpack: cannot write the output: {exc.strerror or exc}"
+              + (f" ({where})" if where else ""), file=sys.stderr)
+        if getattr(args, "verbose", False):
+            import traceback
+            traceback.print_exc()
         return 1
     except Exception as exc:  # a bug: still one clear line, traceback only with -v
         print(f"flatpack: internal error in {args.command}: {type(exc).__name__}: {exc} "

@@ -48,7 +48,7 @@ from contextlib import contextmanager
 
 from .errors import FabricationError
 from .kitmodel import FACES, Hole, Kit, Part, Sheet
-from .outdir import safe_name
+from .outdir import part_stems, safe_name
 
 log = logging.getLogger(__name__)
 
@@ -88,8 +88,8 @@ def in_bottom_view(hole: Hole) -> bool:
     return hole.face == "bottom" and not hole.through
 
 
-def part_file(part: Part) -> str:
-    return f"cut/{safe_name(part.label)}.dxf"
+def part_file(part: Part, stem: str | None = None) -> str:
+    return f"cut/{stem or safe_name(part.label)}.dxf"
 
 
 def sheet_file(sheet: Sheet, n: int) -> str:
@@ -100,6 +100,7 @@ def export(kit: Kit, config, od) -> list[str]:
     """Write every part and sheet DXF into the output folder; returns their paths."""
     written = []
     grains = _grain_materials(kit, config)
+    stems = part_stems(kit.parts)
     for part in kit.parts:
         if part.supply != "sheet":
             continue
@@ -108,11 +109,11 @@ def export(kit: Kit, config, od) -> list[str]:
                 raise FabricationError(f"part {part.label}: hole {h.connector} enters an unknown "
                                        f"face {h.face!r} (known: {', '.join(FACES)})",
                                        stage="export")
-        rel = part_file(part)
+        rel = part_file(part, stems[part.id])
         od.write_bytes(rel, part_dxf(part, config, grain=part.material in grains))
         written.append(rel)
         if any(in_bottom_view(h) for h in part.holes):
-            rel = f"cut/{safe_name(part.label)}.bottom.dxf"
+            rel = f"cut/{stems[part.id]}.bottom.dxf"
             od.write_bytes(rel, part_dxf(part, config, bottom=True,
                                          grain=part.material in grains))
             written.append(rel)

@@ -31,7 +31,7 @@ import time
 
 from .build import GeometryError, part_solid, placed_solid
 from .kitmodel import Kit, Part
-from .outdir import OutDir, safe_name
+from .outdir import OutDir, part_stems, safe_name
 
 log = logging.getLogger(__name__)
 
@@ -49,9 +49,9 @@ def part_colour(part: Part, materials: dict) -> str:
     return colour.lower() if _HEX.match(colour or "") else DEFAULT_COLOUR
 
 
-def part_relpath(part: Part) -> str:
+def part_relpath(part: Part, stem: str | None = None) -> str:
     """The part's file inside OUT: ``parts/<label>.step``."""
-    return f"parts/{safe_name(part.label)}.step"
+    return f"parts/{stem or safe_name(part.label)}.step"
 
 
 def step_bytes(shape, timestamp: str | None = None) -> bytes:
@@ -85,10 +85,7 @@ def export(kit: Kit, od: OutDir, *, timestamp: str | None = None) -> dict:
     """
     from build123d import Color
 
-    labels = [safe_name(p.label) for p in kit.parts]
-    if len(set(labels)) != len(labels):
-        dup = sorted({x for x in labels if labels.count(x) > 1})
-        raise GeometryError(f"part labels must be unique as file names: {', '.join(dup)}")
+    stems = part_stems(kit.parts)
 
     t0 = time.perf_counter()
     solids = []
@@ -105,7 +102,8 @@ def export(kit: Kit, od: OutDir, *, timestamp: str | None = None) -> dict:
     t2 = time.perf_counter()
 
     for part, solid in zip(kit.parts, solids, strict=True):
-        size += od.write_bytes(part_relpath(part), step_bytes(solid, timestamp)).stat().st_size
+        size += od.write_bytes(part_relpath(part, stems[part.id]),
+                               step_bytes(solid, timestamp)).stat().st_size
     t3 = time.perf_counter()
 
     stats = {"files": 1 + len(kit.parts), "parts": len(kit.parts),

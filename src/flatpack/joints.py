@@ -211,7 +211,7 @@ def spread(lo: float, hi: float, first: float, spacing: float, min_count: int) -
     length = hi - lo
     if length <= 2 * first + 10:
         return [(lo + hi) / 2]
-    n = max(min_count, 1 + int(length // spacing))
+    n = min(max(min_count, 1 + int(length // spacing)), 200)
     if n == 1:
         return [(lo + hi) / 2]
     a, b = lo + first, hi - first

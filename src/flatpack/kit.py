@@ -46,7 +46,11 @@ def run_kit(args, options) -> int:
     from .outdir import OutDir, safe_name
     from .pipeline import Timer
 
+    from .outdir import check_target
+
     t0 = time.perf_counter()
+    out = Path(args.out) if args.out else Path("out") / safe_name(Path(args.model).stem, "model")
+    check_target(out, [args.model])
     config = load_config(args.config)
     if config.limits:
         options = replace(options, max_faces=int(config.limits.get("max_faces", options.max_faces)),
@@ -55,9 +59,8 @@ def run_kit(args, options) -> int:
     nest_opts = {"kerf_mm": args.kerf_mm, "trim_mm": args.trim_mm, "mode": args.nest}
     analysis, kit = build_kit(args.model, options, config, material=args.material, timer=timer,
                               nest_opts=nest_opts, nest_parts=not args.no_nest)
-    out = Path(args.out) if args.out else Path("out") / safe_name(Path(args.model).stem, "model")
     from . import export_csv, export_dxf, export_step
-    with OutDir(out) as od:
+    with OutDir(out, [args.model]) as od:
         od.write_json("kit.json", kit.to_json())
         with timer.stage("step"):
             export_step.export(kit, od)

@@ -156,6 +156,12 @@ def _flatten(scene, p: Path):
         f = np.asarray(geom.faces, dtype=np.int64)
         if f.ndim != 2 or (len(f) and f.shape[1] != 3):
             raise InputError(f"{p}: faces are not triangles")
+        if len(v) and not np.isfinite(v).all():
+            bad = int((~np.isfinite(v)).any(axis=1).sum())
+            raise InputError(f"{p}: {bad} vertices have non-finite coordinates (NaN or infinity)")
+        if len(v) and np.abs(v).max() > 1e15:
+            raise InputError(f"{p}: implausible coordinates (up to {np.abs(v).max():.3g}); "
+                             "rescale the file")
         if len(v):
             v = v @ transform[:3, :3].T + transform[:3, 3]
         verts.append(v)

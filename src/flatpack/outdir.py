@@ -14,9 +14,11 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from .errors import FlatpackError, InputError
+from .errors import FlatpackError, InputError, UsageError
 
 _SAFE = re.compile(r"[^A-Za-z0-9._+-]+")
+# files that mark a folder as flatpack's own output, safe to replace
+MARKERS = ("kit.json", "inspect.json")
 
 
 def safe_name(name: str, default: str = "part") -> str:
@@ -26,12 +28,69 @@ def safe_name(name: str, default: str = "part") -> str:
     return s[:120] or default
 
 
-class OutDir:
-    """``with OutDir(target) as out: out.write_text("kit.json", ...)``."""
+def part_stems(parts) -> dict:
+    """A file-name stem per part id: its safe label, made unique with the part id where two
+    labels become the same name (the STEP and DXF files must never overwrite each other)."""
+    seen: dict = {}
+    out = {}
+    for p in parts:
+        stem = safe_name(p.label)
+        key = stem.lower()  # case-insensitive file systems
+        if key in seen:
+            stem = safe_name(f"{p.label}-{p.id}")
+        seen[stem.lower()] = p.id
+        out[p.id] = stem
+    return out
 
-    def __init__(self, target: str | os.PathLike):
+
+def check_target(target: str | os.PathLike, inputs=()) -> None:
+    """Refuse an OUT that is not flatpack's to replace: a file, a folder holding one of the
+    inputs, or a non-empty folder without a kit.json or inspect.json (usage error, exit 2)."""
+    t = Path(target)
+    if t.is_symlink() or (t.exists() and not t.is_dir()):
+        raise UsageError(f"-o {t}: is a file, not an output folder; give a folder path")
+    if not t.exists():
+        return
+    real = t.resolve()
+    for i in inputs:
+        try:
+            ip = Path(i).resolve()
+        except OSError:
+            continue
+        if real == ip or real in ip.parents:
+            raise UsageError(f"-o {t}: holds the input {Path(i).name}; it would be replaced "
+                             "by the output: choose another folder")
+    entries = list(t.iterdir())
+    if entries and not any((t / m).exists() for m in MARKERS):
+        raise UsageError(f"-o {t}: is a folder that flatpack did not write (no kit.json or "
+                         "inspect.json in it); choose an empty or new folder")
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two paths in one step (Linux renameat2 RENAME_EXCHANGE); False if unsupported."""
+    try:
+        import ctypes
+        libc = ctypes.CDLL(None, use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    AT_FDCWD, RENAME_EXCHANGE = -100, 2
+    rc = fn(AT_FDCWD, os.fsencode(a), AT_FDCWD, os.fsencode(b), RENAME_EXCHANGE)
+    return rc == 0
+
+
+class OutDir:
+    """``with OutDir(target) as out: out.write_text("kit.json", ...)``.
+
+    The new folder replaces an earlier output in one atomic exchange where the system
+    offers one (Linux), so a run killed at any moment leaves either the old OUT or the
+    new one, never neither.
+    """
+
+    def __init__(self, target: str | os.PathLike, inputs=()):
         self.target = Path(target)
         self.tmp: Path | None = None
+        check_target(self.target, inputs)
 
     def __enter__(self) -> OutDir:
         parent = self.target.parent
@@ -58,10 +117,14 @@ class OutDir:
 
     def write_bytes(self, relative: str, data: bytes) -> Path:
         p = self.path(relative)
-        with p.open("wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
+        try:
+            with p.open("wb") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+        except OSError as exc:
+            raise FlatpackError(f"cannot write {self.target / relative}: "
+                                f"{exc.strerror or exc}", stage="export") from None
         return p
 
     def write_text(self, relative: str, text: str) -> Path:
@@ -77,14 +140,17 @@ class OutDir:
             return
         old = None
         try:
-            if self.target.exists():
-                old = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.old-",
-                                            dir=self.target.parent))
-                os.rmdir(old)
-                os.replace(self.target, old)
-            os.replace(self.tmp, self.target)
+            if self.target.exists() and _exchange(self.tmp, self.target):
+                old = self.tmp  # the earlier output, now under the temporary name
+            else:
+                if self.target.exists():
+                    old = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.old-",
+                                                dir=self.target.parent))
+                    os.rmdir(old)
+                    os.replace(self.target, old)
+                os.replace(self.tmp, self.target)
         except OSError as exc:
-            if old is not None and not self.target.exists():
+            if old is not None and old != self.tmp and not self.target.exists():
                 os.replace(old, self.target)
             shutil.rmtree(self.tmp, ignore_errors=True)
             raise FlatpackError(f"cannot move the output into {self.target}: {exc.strerror}",
@@ -99,16 +165,44 @@ def dumps(payload) -> str:
     return _collapse(text) + "\n"
 
 
-_SCALAR_LIST = re.compile(r"\[\s*((?:-?[\d.eE+-]+|true|false|null|\"[^\"\n]*\")"
-                          r"(?:,\s*(?:-?[\d.eE+-]+|true|false|null|\"[^\"\n]*\"))*)\s*\]")
-
-
 def _collapse(text: str) -> str:
-    def one_line(m):
-        items = [x.strip() for x in m.group(1).split(",")]
-        line = "[" + ", ".join(items) + "]"
-        return line if len(line) <= 100 else m.group(0)
-    return _SCALAR_LIST.sub(one_line, text)
+    """Write innermost lists of numbers (and short lists of plain words) on one line.
+
+    Works on the parsed JSON, not on the text, so commas inside strings stay as they are.
+    """
+    lines = text.split("\n")
+    out = []
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        if line.rstrip().endswith("[") and not line.rstrip().endswith("[["):
+            # find the matching close at the same indentation
+            indent = len(line) - len(line.lstrip())
+            j = i + 1
+            items = []
+            ok = True
+            while j < len(lines):
+                stripped = lines[j].strip()
+                if stripped in ("]", "],") and len(lines[j]) - len(lines[j].lstrip()) == indent:
+                    break
+                if stripped.startswith(("[", "{")) or stripped.endswith(("[", "{")):
+                    ok = False
+                    break
+                items.append(stripped.rstrip(","))
+                j += 1
+            if ok and j < len(lines):
+                values = [json.loads(x) for x in items]
+                if all(isinstance(v, (int, float, bool)) or v is None or
+                       (isinstance(v, str) and len(v) < 24) for v in values):
+                    one = line.rstrip() + ", ".join(json.dumps(v, ensure_ascii=False)
+                                                     for v in values) + lines[j].strip()
+                    if len(one) <= 100:
+                        out.append(one)
+                        i = j + 1
+                        continue
+        out.append(line)
+        i += 1
+    return "\n".join(out)
 
 
 def _round(x, nd: int = 4):
