@@ -430,11 +430,7 @@ CASES = [
     Case("teapot-blob", lambda d: _kit(write(d, "teapot.obj", obj_text(*teapot_blob()))), 4,
          "no derivation"),
     Case("chair", lambda d: _kit(write(d, "chair.obj", obj_text(*chair())), "--units", "mm"), 4,
-         "chair",
-         xfail="observed: exit 4, but the first line is the generic 'no derivation as any known "
-               "furniture type: N primitive(s) left unmatched: P1 (vertical side panel "
-               "30x450x450 mm)...' (N was 3, then 1, as lex/parse changed today): it never says "
-               "that this is a chair, a known type flatpack does not support"),
+         "looks like a chair"),
     Case("thousands-of-tiny-components", _dust, 4, "no derivation"),
     # --- configuration files (kit loads them before the model: exit 2, fast)
     Case("config-unknown-keys", lambda d: _config(

@@ -25,6 +25,12 @@ def build_kit(model: str, options, config, *, material=None, timer=None, nest_op
     analysis = analyse(model, options, timer)
     parse = analysis.parse
     if not parse.ok:
+        from .unsupported import recognise
+        what = recognise(analysis.primitives)
+        if what:
+            raise ParseError(f"this looks like {what}, which flatpack does not make "
+                             "(cabinets, bookcases, shelf units, tables and desks only)",
+                             details=f"no derivation: {parse.reason}", stage="parse")
         detail = f"nearest rule: {parse.nearest}" if parse.nearest else ""
         tried = "; ".join(f"{g}: {r}" for g, ok, r in parse.tried if not ok) if len(parse.tried) > 1 else ""
         raise ParseError(f"no derivation as {options.furniture_type if options.furniture_type != 'auto' else 'any known furniture type'}: {parse.reason}",
