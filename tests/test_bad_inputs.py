@@ -306,10 +306,6 @@ _INF_WARNING = ("observed: exit 3, but the first stderr line is numpy's 'Runtime
                 "value encountered in matmul' (mesh_io._flatten transforms the vertices before "
                 "the finiteness check); the flatpack: line comes third")
 
-_GRAMMAR_FIRST = ("observed: exit 3 and every problem listed, but the first stderr line is "
-                  "'<file>: N problem(s) in the grammar' (grammar.check_files prints it without "
-                  "the 'flatpack:' prefix); the 'flatpack: N of M grammar file(s) have "
-                  "problems' line comes last")
 
 CASES = [
     # --- not a mesh at all
@@ -486,12 +482,12 @@ CASES = [
     # --- grammar files
     Case("grammar-with-errors", lambda d: ["check-grammar", write(d, "bad.toml", bad_grammar_text())],
          3, "bad.toml: 5 problems in the grammar",
-         details=tuple(f"{r}: {p}" for r, p in BAD_GRAMMAR_PROBLEMS), xfail=_GRAMMAR_FIRST),
+         details=tuple(f"{r}: {p}" for r, p in BAD_GRAMMAR_PROBLEMS)),
     Case("grammar-garbage-and-missing", lambda d: [
         "check-grammar", write(d, "junk.toml", "x = ["), "nothere.toml"], 3,
         "junk.toml: 1 problem in the grammar",
         details=("not valid TOML", "nothere.toml: cannot read the grammar",
-                 "flatpack: 2 of 2 grammar file(s) have problems"), xfail=_GRAMMAR_FIRST),
+                 "flatpack: 2 of 2 grammar file(s) have problems")),
 ]
 
 # inputs that are unusual but valid: the run must succeed (exit 0) and write OUT

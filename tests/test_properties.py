@@ -467,7 +467,6 @@ _MIRROR_LIST = _mutant_text(lambda g: g["rules"][7].__setitem__(
     "mirror", [[["w1"], "w2", "x"], ["w2", "w1", "x"]]))
 
 
-@pytest.mark.xfail(strict=True, reason=_GRAMMAR_CRASHES)
 @settings(max_examples=200, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @example(text=_START_LIST)
@@ -499,10 +498,6 @@ def _mutant(scratch, name, mutate) -> Path:
     return path
 
 
-@pytest.mark.xfail(strict=True, raises=TypeError, reason=(
-    "observed: TypeError: unhashable type: 'list' at grammar.py _build 'reach = {start}' "
-    "(the '[grammar].start: ... is not a nonterminal' problem is found, then the "
-    "reachability check crashes)"))
 @pytest.mark.parametrize("start", [["S"], {"h": 1}])
 def test_grammar_start_that_is_not_a_string(scratch, start):
     path = _mutant(scratch, "start", lambda g: g["grammar"].__setitem__("start", start))
@@ -511,9 +506,6 @@ def test_grammar_start_that_is_not_a_string(scratch, start):
     assert any("[grammar].start" in p for p in info.value.problems)
 
 
-@pytest.mark.xfail(strict=True, raises=TypeError, reason=(
-    "observed: TypeError: unhashable type: 'list' at grammar.py _build_rule.node_ref "
-    "'if n not in names' for mirror = [[[\"w1\"], \"w2\", \"x\"], ...]"))
 def test_grammar_mirror_entry_with_a_list_node(scratch):
     path = _mutant(scratch, "mirror", lambda g: g["rules"][7].__setitem__(
         "mirror", [[["w1"], "w2", "x"], ["w2", "w1", "x"]]))

@@ -47,6 +47,8 @@ PREDICATES = {
     "unflanked": (1, ("symbol", "side")), "precedes": (2, ()), "low": (1, ()),
     "sticks_out": (1, ("side",)), "nearest": (2, ("side",)), "settled": (1, ("side",)),
     "nearest_not": (1, ("symbol", "side")),
+    "touches": (2, ()), "reaches": (3, ()), "bridges": (1, ("symbol",)), "rail": (1, ()),
+    "under": (1, ("symbol",)), "stands_on": (1, ("symbol",)),
 }
 AXES = ("x", "y", "z")
 PLANES = ("xy", "xz", "yz")
@@ -110,6 +112,7 @@ class Grammar:
     furniture_type: str = ""
     description: str = ""
     joint_defaults: tuple[tuple[str, str], ...] = ()  # (part a, part b): a butts against b
+    joint_none: frozenset = frozenset()  # {part a, part b} that touch without a joint
 
     def super_of(self, symbol: str) -> str:
         return self.supertypes.get(symbol, symbol)
@@ -177,6 +180,9 @@ def _build(data: dict, path: str, sha: str, problems: list[str]) -> Grammar | No
         problems.append("[grammar].name: missing")
         name = Path(path).stem
     start = head.get("start", "S")
+    if not isinstance(start, str):
+        problems.append(f"[grammar].start: must be the name of a nonterminal, not {start!r}")
+        start = "S"
     nts = _as_list(head.get("nonterminals"), "[grammar].nonterminals", problems)
     terms = _as_list(head.get("terminals"), "[grammar].terminals", problems)
     if not nts:
@@ -229,6 +235,17 @@ def _build(data: dict, path: str, sha: str, problems: list[str]) -> Grammar | No
             problems.append(f"[joints].defaults[{i}]: {j!r} is not 'part>part'")
         else:
             joint_defaults.append((m.group(1), m.group(2)))
+    joint_none = set()
+    jsec = data.get("joints") if isinstance(data.get("joints"), dict) else {}
+    for k in jsec:
+        if k not in ("defaults", "none"):
+            problems.append(f"[joints].{k}: unknown field (known: defaults, none)")
+    for i, j in enumerate(_as_list(jsec.get("none"), "[joints].none", problems)):
+        m = re.fullmatch(r"\s*([\w-]+)\s*-\s*([\w-]+)\s*", j)
+        if not m:
+            problems.append(f"[joints].none[{i}]: {j!r} is not 'part-part'")
+        else:
+            joint_none.add(frozenset((m.group(1), m.group(2))))
 
     rules = []
     raw_rules = data.get("rules")
@@ -271,7 +288,7 @@ def _build(data: dict, path: str, sha: str, problems: list[str]) -> Grammar | No
                    terminals=tuple(terms), supertypes=supertypes, tokens=tokens,
                    rules=tuple(rules), furniture_type=ftype,
                    description=head.get("description", ""),
-                   joint_defaults=tuple(joint_defaults))
+                   joint_defaults=tuple(joint_defaults), joint_none=frozenset(joint_none))
 
 
 RULE_FIELDS = {"id", "lhs", "rhs", "contacts", "relations", "joints", "labels", "optional",
@@ -302,7 +319,9 @@ def _build_rule(r, idx, nts, terms, problems) -> Rule | None:
     names = {n for n, _ in rhs}
 
     def node_ref(n, fld):
-        if n not in names:
+        if not isinstance(n, str):
+            problems.append(f"{where}.{fld}: {n!r} is not a node name")
+        elif n not in names:
             problems.append(f"{where}.{fld}: node {n!r} is not defined in rhs")
 
     contacts = []
@@ -343,8 +362,9 @@ def _build_rule(r, idx, nts, terms, problems) -> Rule | None:
         for kind, lit in zip(lits, args[n_nodes:]):
             ok = ((kind == "axis" and lit in AXES) or (kind == "plane" and lit in PLANES)
                   or (kind == "side" and lit in SIDES)
-                  or (kind == "symbol" and (lit in nts or lit in terms or lit == "*"
-                                            or re.fullmatch(r"[a-z]+", lit))))
+                  or (kind == "symbol" and all(
+                      alt in nts or alt in terms or alt == "*" or re.fullmatch(r"[a-z]+", alt)
+                      for alt in lit.split("|"))))
             if not ok:
                 problems.append(f"{where}.relations: {text!r}: {lit!r} is not a valid {kind}")
         relations.append(Relation(pname, tuple(args[:n_nodes]), tuple(args[n_nodes:])))
@@ -361,8 +381,9 @@ def _build_rule(r, idx, nts, terms, problems) -> Rule | None:
         if n in names and dict(rhs)[n] not in terms:
             problems.append(f"{where}.optional: {n!r} is not a terminal node")
     for i, m in enumerate(_as_list(r.get("mirror"), f"{where}.mirror", problems, list)):
-        if len(m) != 3 or m[2] not in AXES:
-            problems.append(f"{where}.mirror[{i}]: use [missing, source, axis]")
+        if len(m) != 3 or not all(isinstance(x, str) for x in m) or m[2] not in AXES:
+            problems.append(f"{where}.mirror[{i}]: use [missing, source, axis] (node names "
+                            f"and x, y or z)")
             continue
         node_ref(m[0], "mirror")
         node_ref(m[1], "mirror")
@@ -438,13 +459,16 @@ def augment(g: Grammar) -> tuple[Rule, ...]:
 def _fold_relations(r: Rule, keep: set) -> tuple[Relation, ...]:
     """Relations of a variant: those about removed nodes go, except ``nearest(a, b, side)``,
     which becomes ``nearest_not(a, symbol of b, side)``: an empty compartment means
-    that nothing of its kind is next to a on that side."""
+    that nothing of its kind is next to a on that side; and ``reaches(a, b, c)`` (a
+    touches b, or touches c that touches b), which becomes ``touches(a, b)``."""
     out = []
     for x in r.relations:
         if all(n in keep for n in x.nodes):
             out.append(x)
         elif x.name == "nearest" and x.nodes[0] in keep and x.nodes[1] not in keep:
             out.append(Relation("nearest_not", (x.nodes[0],), (r.symbol(x.nodes[1]), x.literals[0])))
+        elif x.name == "reaches" and x.nodes[0] in keep and x.nodes[1] in keep:
+            out.append(Relation("touches", x.nodes[:2], ()))  # with no go-between, they touch
     return tuple(out)
 
 
@@ -466,12 +490,12 @@ def check_files(files) -> int:
             g = load_grammar(f)
         except GrammarError as exc:
             bad += 1
-            print(exc.message, file=sys.stderr)
+            print(f"flatpack: {exc.message}", file=sys.stderr)
             print(exc.details, file=sys.stderr)
             continue
         except InputError as exc:
             bad += 1
-            print(exc.message, file=sys.stderr)
+            print(f"flatpack: {exc.message}", file=sys.stderr)
             continue
         aug = augment(g)
         print(f"{f}: ok: grammar {g.name!r}, {len(g.rules)} rules "
