@@ -200,7 +200,7 @@ def garbage(n=4096, seed=1) -> bytes:
 BAD_GRAMMAR_PROBLEMS = [  # (rule, field) of each deliberate error in fixtures/bad-grammar.toml
     ("rule 2.rhs.s", "unknown symbol 'hax'"),
     ("rule 2.contacts", "node 'dwn' is not defined in rhs"),
-    ("rule 2.relations", "'q' is not a valid axis"),
+    ("rule 2.relations", "'bounded(s, v, q)': 'q' is not a valid axis"),
     ("rule 4.relations", "unknown relation 'wobbles'"),
     ("rule 5", "unknown field 'colour'"),
 ]
