@@ -70,23 +70,48 @@ def crossing(a: Primitive, b: Primitive) -> tuple[int, int] | None:
     if np.any(hi <= lo):
         return None
     def through(p):
+        # past the common box by more than a voxel on both sides: a voxel of overhang is
+        # a box grown into the face of the panel it stands against, not a crossing
         axes = []
         for ax in range(3):
-            if p.lo[ax] < lo[ax] and p.hi[ax] > hi[ax]:
+            if p.lo[ax] < lo[ax] - 1 and p.hi[ax] > hi[ax] + 1:
                 axes.append(ax)
         return axes
     ta, tb = through(a), through(b)
+    # each runs through the other's thickness: a shelf ending in the back it stands
+    # against (a T) does not cross it, though both run past their common box
+    thin_a, thin_b = _thin_axes(a), _thin_axes(b)
     for x in ta:
         for y in tb:
-            if x != y:
+            if x != y and x in thin_b and y in thin_a:
                 return x, y
     return None
 
 
-def split(p: Primitive, axis: int, lo: int, hi: int, next_id: int):
-    """Cut primitive p along axis around [lo, hi): two pieces (the cut region is left out)."""
+def _thin_axes(p: Primitive) -> tuple:
+    """The thin axis of a panel, the two thin axes of a stick, none for a block."""
+    size = np.subtract(p.hi, p.lo)
+    order = [int(k) for k in np.argsort(size, kind="stable")]
+    a, b, c = (int(size[k]) for k in order)
+    if b >= 3 * a:
+        return (order[0],)
+    if c >= 3 * b:
+        return tuple(order[:2])
+    return ()
+
+
+def split(p: Primitive, axis: int, lo: int, hi: int, next_id: int,
+          lo_mm: float | None = None, hi_mm: float | None = None):
+    """Cut primitive p along axis around [lo, hi): two pieces (the cut region is left out).
+
+    ``lo_mm``/``hi_mm`` are the faces of the cutting piece in millimetres: a piece keeps
+    the refined millimetre box of p (when it has one) except at the cut, so that the
+    parser's geometry sees the two pieces, not two copies of the whole."""
     first = replace(p, hi=tuple(lo if k == axis else v for k, v in enumerate(p.hi)))
     second = replace(p, id=next_id, lo=tuple(hi if k == axis else v for k, v in enumerate(p.lo)))
+    if p.lo_mm is not None and lo_mm is not None and hi_mm is not None:
+        first = replace(first, hi_mm=tuple(lo_mm if k == axis else v for k, v in enumerate(p.hi_mm)))
+        second = replace(second, lo_mm=tuple(hi_mm if k == axis else v for k, v in enumerate(p.lo_mm)))
     return first, second
 
 
@@ -118,7 +143,8 @@ def contacts(prims: Primitives) -> ContactGraphs:
                     continue
                 lo = max(keep.lo[ax], piece.lo[ax])
                 hi = min(keep.hi[ax], piece.hi[ax])
-                p1, p2 = split(piece, ax, lo, hi, next_id)
+                klo, khi = prims.box_mm(keep)
+                p1, p2 = split(piece, ax, lo, hi, next_id, float(klo[ax]), float(khi[ax]))
                 next_id += 1
                 pieces[cut.id][i:i + 1] = [p1, p2]
                 notes.append(f"P{cut.id} cut by P{keep.id}")

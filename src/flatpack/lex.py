@@ -211,17 +211,19 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
         chosen.append((glo[i].copy(), ghi[i].copy(), int(vals[i]), n_box))
 
     chosen = _merge_twins(chosen, filled, panel_max)
+    chosen = merge_overlapping(chosen, integral)
+    samples = _seam_points(mesh, grid.pitch_mm) if mesh is not None else None
+    planes = FacePlanes(mesh) if mesh is not None else None
+    chosen = trim_butt_ends(chosen, filled, grid, planes)
     items = []
     for pid, (blo, bhi, val, n_box) in enumerate(chosen, start=1):
         items.append(_make_primitive(pid, blo, bhi, val, n_box, grid, dims))
-    samples = _seam_points(mesh, grid.pitch_mm) if mesh is not None else None
     if samples is not None:
-        items = split_at_seams(items, grid, samples)
+        items = split_at_seams(items, grid, samples, planes=planes)
     items, handles, absorbed, noise = _leftovers(filled, items)
     items += [_make_handle(len(items) + 1 + j, h, grid) for j, h in enumerate(handles)]
     items = [replace(p, id=i) for i, p in enumerate(items, start=1)]
-    if mesh is not None:
-        planes = FacePlanes(mesh)
+    if planes is not None:
         items = [refine_box(p, grid, planes) for p in items]
     handle_vox = sum(h[2] for h in handles)
     notes = []
@@ -323,8 +325,8 @@ def refine_box(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float 
 
     A voxel box is off by up to a voxel; the mesh's axis-aligned faces are exact.
     For each face, the plane facing the same way with the most area over the box's
-    footprint, within ``window`` voxels of the face, wins.  A face with no such
-    plane keeps its voxel position.
+    footprint, within ``window`` voxels inside the face or half a voxel outside it,
+    wins.  A face with no such plane keeps its voxel position.
     """
     pitch = grid.pitch_mm
     lo = grid.to_mm(p.lo)
@@ -339,6 +341,11 @@ def refine_box(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float 
         for high in (False, True):
             face = hi[k] if high else lo[k]
             found = planes.area_by_plane(k, 1 if high else -1, face, window * pitch, lo2, hi2)
+            # the part's own face lies in the box's outermost voxel layer: a plane more
+            # than half a voxel outside the box is the face of a part in front of it
+            # (a door over a side's front edge), not this part's
+            found = {c: a for c, a in found.items()
+                     if (c <= face + 0.5 * pitch if high else c >= face - 0.5 * pitch)}
             if found:
                 plane = max(found.items(), key=lambda kv: (kv[1], -abs(kv[0] - face)))[0]
                 if high:
@@ -350,7 +357,8 @@ def refine_box(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float 
     return replace(p, lo_mm=tuple(float(v) for v in new_lo), hi_mm=tuple(float(v) for v in new_hi))
 
 
-def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6) -> list:
+def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
+                   planes=None) -> list:
     """Split a panel where the mesh has an internal seam: the end faces of two parts that
     touch edge to edge (two doors side by side, a door above a drawer front) lie in one
     plane right across the panel.  Voxels cannot see such a seam; the mesh's faces can.
@@ -359,6 +367,7 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6) ->
     """
     pitch = grid.pitch_mm
     filled = np.asarray(grid.filled)
+    slack = (0.25 if planes is not None else 0.5) * pitch  # boxes on the mesh's planes are exact
 
     def best_seam(lo, hi, t, others):
         best = None
@@ -371,7 +380,7 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6) ->
                 continue
             inside = np.all((pts >= lo - 0.3 * pitch) & (pts <= hi + 0.3 * pitch), axis=1)
             for olo, ohi in others:  # faces of another part (grown into this box) are not seams
-                inside &= ~np.all((pts >= olo - 0.5 * pitch) & (pts <= ohi + 0.5 * pitch), axis=1)
+                inside &= ~np.all((pts >= olo - slack) & (pts <= ohi + slack), axis=1)
             if not inside.any():
                 continue
             pos = pts[inside, u]
@@ -411,7 +420,7 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6) ->
         if p.kind not in ("h", "v", "f"):
             out.append(p)
             continue
-        boxes = [(grid.to_mm(q.lo), grid.to_mm(q.hi)) for q in items
+        boxes = [_mm_box(q, grid, planes) for q in items
                  if q is not p and q.kind in ("h", "v", "f", "leg", "pole")]
         pieces = split(list(p.lo), list(p.hi), p.axis, 0, boxes)
         if len(pieces) == 1:
@@ -431,6 +440,293 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6) ->
             vol = int(np.prod(np.subtract(phi, plo)))
             out.append(replace(p, lo=tuple(int(v) for v in plo), hi=tuple(int(v) for v in phi),
                                voxels=vox, fill=round(vox / max(1, vol), 4)))
+    return out
+
+
+def _panel_axis(lo, hi) -> int | None:
+    """The thin axis of a panel-shaped box (voxels), None for a stick or a block."""
+    size = np.subtract(hi, lo)
+    order = np.argsort(size, kind="stable")
+    a, b = int(size[order[0]]), int(size[order[1]])
+    return int(order[0]) if b >= 3 * a else None
+
+
+def trim_butt_ends(chosen, filled, grid: VoxelGrid, faces, cover: float = 0.85,
+                   through: float = 0.5, across: float = 0.75) -> list:
+    """Cut back a box that grew into the panel it butts against.
+
+    Layer growth runs a box through every filled layer, so a shelf grows on into the
+    back or the door in front of it, a leg up through the tabletop, an apron into the
+    top: its end then lies inside a panel B whose thin axis u is along that end.  The
+    box is cut back to B's face when B (with other panels flat across the same end: two
+    doors side by side) covers at least ``cover`` of the box's voxels past that face, and
+    the part does not go on inside B: the mesh shows no faces of its own past B's face
+    (for a thin axis of the box, its two broad faces do not both carry on into that
+    slab over ``through`` of it), while the two faces of B do lie across the part's end
+    over ``across`` of it (B runs on in front of it, not into a groove).  So a shelf modelled as a box running through the side
+    keeps its length, a shelf that stops at the back is cut back, and at a flush corner
+    the part whose faces stop is the one cut (the top between two full-height sides; a
+    side behind an overlay door).  Without a mesh only a T is cut: B runs on past the
+    box on both sides of its thin axes.  When two boxes could each be cut back by the
+    other, neither is.  Lengths are voxels: the scale is never needed.
+    """
+    pitch = grid.pitch_mm
+    boxes = [(np.array(lo, dtype=np.int64), np.array(hi, dtype=np.int64)) for lo, hi, _, _ in chosen]
+    panels = [(i, _panel_axis(lo, hi)) for i, (lo, hi) in enumerate(boxes)]
+    panels = [(i, u) for i, u in panels if u is not None]
+    cuts = {}  # (i, axis, side) -> (new bound, set of cutter indices)
+    ref: dict = {}
+
+    def refined(k):
+        if k not in ref:
+            lo, hi = boxes[k]
+            p = Primitive(id=0, kind="block", lo=tuple(int(x) for x in lo),
+                          hi=tuple(int(x) for x in hi), voxels=0)
+            q = refine_box(p, grid, faces)
+            ref[k] = (np.array(q.lo_mm), np.array(q.hi_mm))
+        return ref[k]
+
+    for i, (alo, ahi) in enumerate(boxes):
+        if np.any(ahi - alo < 2):
+            continue
+        thin = _thin_axes(alo, ahi)
+        if not thin:
+            continue
+        for u in range(3):
+            if u in thin:
+                continue
+            for side in (0, 1):
+                # the panels flat across this end, with the end inside them
+                cutters = []
+                for j, bu in panels:
+                    if j == i or bu != u:
+                        continue
+                    blo, bhi = boxes[j]
+                    if side:
+                        inside = alo[u] + 1 < blo[u] < ahi[u] <= bhi[u] + 1
+                    else:
+                        inside = blo[u] - 1 <= alo[u] < bhi[u] < ahi[u] - 1
+                    if not inside:
+                        continue
+                    o = [k for k in range(3) if k != u]
+                    if all(min(ahi[k], bhi[k]) > max(alo[k], blo[k]) for k in o):
+                        cutters.append(j)
+                if not cutters:
+                    continue
+                slo, shi = alo.copy(), ahi.copy()
+                if side:
+                    c = min(int(boxes[j][0][u]) for j in cutters)
+                    slo[u] = c
+                else:
+                    c = max(int(boxes[j][1][u]) for j in cutters)
+                    shi[u] = c
+                if (c - alo[u] if side else ahi[u] - c) < 2:
+                    continue  # too little would be left
+                sl = tuple(slice(int(a), int(b)) for a, b in zip(slo, shi))
+                slab = np.asarray(filled[sl])
+                n = int(slab.sum())
+                if n == 0:
+                    continue
+                mask = np.zeros(slab.shape, dtype=bool)
+                for j in cutters:
+                    blo, bhi = boxes[j][0].copy(), boxes[j][1].copy()
+                    for k in range(3):  # a voxel of slack across the end: a flush overlay
+                        if k != u:
+                            blo[k] -= 1
+                            bhi[k] += 1
+                    lo_ = np.maximum(blo, slo) - slo
+                    hi_ = np.minimum(bhi, shi) - slo
+                    if np.all(hi_ > lo_):
+                        mask[tuple(slice(int(a), int(b)) for a, b in zip(lo_, hi_))] = True
+                if (slab & mask).sum() < cover * n:
+                    continue
+                if faces is None:
+                    ok = any(all(boxes[j][0][k] < alo[k] and boxes[j][1][k] > ahi[k] for k in thin)
+                             for j in cutters)
+                else:
+                    # the planes: the mesh faces the voxel boxes stand for (a voxel box
+                    # overhangs its part's faces by up to a voxel)
+                    rlo, rhi = refined(i)
+                    js = sorted(cutters, key=lambda j: refined(j)[0][u])
+                    near_p = refined(js[0])[0][u] if side else refined(js[-1])[1][u]
+                    far_p = refined(js[-1])[1][u] if side else refined(js[0])[0][u]
+                    sec_lo, sec_hi = _inset(rlo, rhi, 0.1 * pitch, skip=u)
+                    slab_lo, slab_hi = rlo.copy(), rhi.copy()
+                    if side:
+                        slab_lo[u] = near_p
+                    else:
+                        slab_hi[u] = near_p
+                    ok = (not _goes_on(faces, thin, slab_lo, slab_hi, pitch, through)
+                          and _faces_across(faces, u, (near_p, far_p), sec_lo, sec_hi, pitch, across))
+                    # the box ends in the voxel layer holding the face it stands against
+                    x = (near_p - grid.origin_mm[u]) / pitch
+                    if side:
+                        c = int(np.clip(np.ceil(x - 1e-6), c, ahi[u] - 1))
+                    else:
+                        c = int(np.clip(np.floor(x + 1e-6), alo[u] + 1, c))
+                if ok:
+                    cuts[(i, u, side)] = (c, set(cutters))
+    drop = set()
+    for (i, u, side), (_, js) in cuts.items():
+        for (i2, _, _), (_, js2) in cuts.items():
+            if i2 in js and i in js2:
+                drop.add((i, u, side))
+    out = []
+    for i, (lo, hi, val, n_box) in enumerate(chosen):
+        lo, hi = np.array(lo).copy(), np.array(hi).copy()
+        changed = False
+        for (k, u, side), (c, _) in cuts.items():
+            if k != i or (k, u, side) in drop:
+                continue
+            if side:
+                hi[u] = c
+            else:
+                lo[u] = c
+            changed = True
+        if changed and np.all(hi > lo):
+            sl = tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))
+            out.append((lo, hi, val, int(np.asarray(filled[sl]).sum())))
+        else:
+            out.append((np.array(chosen[i][0]), np.array(chosen[i][1]), val, n_box))
+    return out
+
+
+def _thin_axes(lo, hi) -> list:
+    """The thin axis of a panel-shaped box, the two thin axes of a stick, [] for a block."""
+    size = np.subtract(hi, lo)
+    order = [int(k) for k in np.argsort(size, kind="stable")]
+    a, b, c = (int(size[k]) for k in order)
+    if b >= 3 * a:
+        return [order[0]]
+    if c >= 3 * b:
+        return order[:2]
+    return []
+
+
+def _plane_cover(planes, u: int, plane: float, lo_mm, hi_mm, pitch: float,
+                 gap: bool = False) -> float:
+    """Share of the rectangle [lo, hi] (across axis u) that the mesh's faces
+    perpendicular to u, within 0.4 voxel of the plane u = ``plane``, cover: the faces
+    are rasterised onto half-voxel cells, so that coincident faces (a groove's wall on a
+    panel's face) are not counted twice; with ``gap`` a cell next to a covered one counts
+    too (a reveal between two fronts, narrower than a voxel)."""
+    o = [k for k in range(3) if k != u]
+    cell = 0.5 * pitch
+    n = [max(1, int(np.ceil((hi_mm[k] - lo_mm[k]) / cell - 1e-9))) for k in o]
+    step = [(hi_mm[k] - lo_mm[k]) / m for k, m in zip(o, n)]
+    cx = lo_mm[o[0]] + (np.arange(n[0]) + 0.5) * step[0]
+    cy = lo_mm[o[1]] + (np.arange(n[1]) + 0.5) * step[1]
+    hit = np.zeros((n[0], n[1]), dtype=bool)
+    lo2 = np.array([lo_mm[o[0]], lo_mm[o[1]]])
+    hi2 = np.array([hi_mm[o[0]], hi_mm[o[1]]])
+    for sign in (1, -1):
+        c, t2, bmin, bmax, _ = planes.by[(u, sign)]
+        sel = (np.abs(c - plane) <= 0.4 * pitch) & np.all(bmax > lo2, axis=1) & np.all(bmin < hi2, axis=1)
+        for i in np.flatnonzero(sel)[:4000]:
+            tri = t2[i]
+            ix = np.flatnonzero((cx >= bmin[i, 0]) & (cx <= bmax[i, 0]))
+            iy = np.flatnonzero((cy >= bmin[i, 1]) & (cy <= bmax[i, 1]))
+            if not len(ix) or not len(iy):
+                continue
+            px, py = np.meshgrid(cx[ix], cy[iy], indexing="ij")
+            inside = _in_triangle(px, py, tri)
+            hit[np.ix_(ix, iy)] |= inside
+    if gap:  # a reveal narrower than a voxel (two fronts edge to edge) counts as covered
+        hit = ndimage.binary_dilation(hit, structure=np.ones((3, 3), dtype=bool))
+    return float(hit.mean())
+
+
+def _in_triangle(px, py, tri) -> np.ndarray:
+    (x0, y0), (x1, y1), (x2, y2) = tri
+    d = (y1 - y2) * (x0 - x2) + (x2 - x1) * (y0 - y2)
+    if abs(d) < 1e-12:
+        return np.zeros(px.shape, dtype=bool)
+    a = ((y1 - y2) * (px - x2) + (x2 - x1) * (py - y2)) / d
+    b = ((y2 - y0) * (px - x2) + (x0 - x2) * (py - y2)) / d
+    e = -1e-9
+    return (a >= e) & (b >= e) & (1 - a - b >= e)
+
+
+def _faces_across(faces, u: int, planes, lo_mm, hi_mm, pitch: float, share: float) -> bool:
+    """Do mesh faces perpendicular to u lie on each of ``planes`` across ``share`` of the
+    box's section (the panel a part butts against runs on in front of its end)?"""
+    return all(_plane_cover(faces, u, x, lo_mm, hi_mm, pitch, gap=True) >= share for x in planes)
+
+
+def _goes_on(faces, thin, slo_mm, shi_mm, pitch: float, share: float) -> bool:
+    """Does a part carry on through the slab [slo, shi): for one of its thin axes, mesh
+    faces lie on both of its broad faces' planes across ``share`` of the slab?"""
+    for a in thin:
+        lo, hi = _inset(slo_mm, shi_mm, pitch, skip=a)
+        if all(_plane_cover(faces, a, x, lo, hi, pitch) >= share for x in (slo_mm[a], shi_mm[a])):
+            return True
+    return False
+
+
+def _inset(lo_mm, hi_mm, pitch: float, skip: int):
+    """A box shrunk by up to a voxel on each side (keeping at least half a voxel) along
+    every axis but ``skip``."""
+    lo, hi = np.array(lo_mm, dtype=float), np.array(hi_mm, dtype=float)
+    for k in range(3):
+        if k == skip:
+            continue
+        d = min(pitch, max(0.0, (hi[k] - lo[k] - 0.5 * pitch) / 2))
+        lo[k] += d
+        hi[k] -= d
+    return lo, hi
+
+
+def _mm_box(p: Primitive, grid: VoxelGrid, planes):
+    """A primitive's box in mm: on the mesh's planes when they are known (a voxel box
+    overhangs its faces by up to a voxel, into the part in front of it)."""
+    if planes is None:
+        return grid.to_mm(p.lo), grid.to_mm(p.hi)
+    q = refine_box(p, grid, planes)
+    return np.array(q.lo_mm), np.array(q.hi_mm)
+
+
+def merge_overlapping(chosen, integral: Integral, overlap: float = 0.25, fill: float = 0.9) -> list:
+    """Merge two panels of one plane whose boxes overlap: the pieces one shaped part (a
+    trestle leg, a curved side) leaves when its outline is not a rectangle, each grown
+    from its own seed.  They are merged when they share their plane (their thickness
+    ranges overlap by most of the thinner), overlap across it by at least ``overlap`` of
+    the smaller, and the box of both is filled at least ``fill`` times as well as the
+    two were (so two doors side by side, which do not overlap, stay two)."""
+    out = [(np.array(lo), np.array(hi), val, n) for lo, hi, val, n in chosen]
+    changed = True
+    while changed:
+        changed = False
+        for i in range(len(out)):
+            for j in range(i + 1, len(out)):
+                alo, ahi, av, an = out[i]
+                blo, bhi, bv, bn = out[j]
+                ta, tb = _panel_axis(alo, ahi), _panel_axis(blo, bhi)
+                if ta is None or ta != tb:
+                    continue
+                t = ta
+                thick = min(ahi[t] - alo[t], bhi[t] - blo[t])
+                if min(ahi[t], bhi[t]) - max(alo[t], blo[t]) < max(1, 0.8 * thick):
+                    continue
+                o = [k for k in range(3) if k != t]
+                ov = [min(ahi[k], bhi[k]) - max(alo[k], blo[k]) for k in o]
+                if min(ov) <= 0:
+                    continue
+                small = min(np.prod([ahi[k] - alo[k] for k in o]), np.prod([bhi[k] - blo[k] for k in o]))
+                if ov[0] * ov[1] < overlap * small:
+                    continue
+                nlo, nhi = np.minimum(alo, blo), np.maximum(ahi, bhi)
+                n_new = int(integral.count(nlo[None], nhi[None])[0])
+                vol = float(np.prod(nhi - nlo))
+                fa = an / max(1.0, float(np.prod(ahi - alo)))
+                fb = bn / max(1.0, float(np.prod(bhi - blo)))
+                if n_new / vol < fill * min(fa, fb):
+                    continue
+                out[i] = (nlo, nhi, av if an >= bn else bv, n_new)
+                del out[j]
+                changed = True
+                break
+            if changed:
+                break
     return out
 
 

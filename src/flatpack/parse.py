@@ -41,10 +41,11 @@ class PNode:
     hi: tuple
     terminal: bool
     generated: bool = False
+    roles: frozenset = frozenset()  # terminal symbols of the parts gathered in a nonterminal
+    c: tuple = field(default=(), compare=False)  # the centre, set from the box
 
-    @property
-    def c(self):
-        return tuple((a + b) / 2 for a, b in zip(self.lo, self.hi))
+    def __post_init__(self):
+        object.__setattr__(self, "c", tuple((a + b) / 2 for a, b in zip(self.lo, self.hi)))
 
 
 @dataclass(frozen=True)
@@ -238,6 +239,11 @@ def _order_key(n: PNode):
     return (10 ** 9, n.lo)
 
 
+SIDE_AX = {"left": (0, -1), "right": (0, 1), "front": (1, -1), "back": (1, 1),
+           "below": (2, -1), "above": (2, 1)}
+OPPOSITE = {"left": "right", "right": "left", "front": "back", "back": "front",
+            "below": "above", "above": "below"}
+
 SIDE_TEST = {
     "below": lambda g, a, n: g.below(n, a), "above": lambda g, a, n: g.below(a, n),
     "left": lambda g, a, n: g.left_of(n, a), "right": lambda g, a, n: g.left_of(a, n),
@@ -247,6 +253,19 @@ SIDE_TEST = {
 
 
 # ---------------------------------------------------------------- the search
+
+class State:
+    """One state of the search: the current nodes, with the lookups the matcher repeats
+    (candidates per symbol, neighbours, nearest node per side) computed once."""
+
+    __slots__ = ("nodes", "cand", "nb", "near")
+
+    def __init__(self, nodes: dict):
+        self.nodes = nodes
+        self.cand: dict = {}
+        self.nb: dict = {}
+        self.near: dict = {}
+
 
 class Tracer:
     def __init__(self, grammar: Grammar, graph: PrimitiveGraph, budget: Budget,
@@ -266,6 +285,7 @@ class Tracer:
         self.next_id = max(adj) + 1 if adj else 1
         self.best_nodes = None
         self.near: dict = {}  # rule id -> (matched nodes, total)
+        self._touch: dict = {}
         # which rules consume each nonterminal, and whether each use needs the node to
         # touch a terminal of some symbol (a dead node -- one no rule can ever take -- is
         # never made: the search would explore every subset of such nodes)
@@ -279,12 +299,27 @@ class Tracer:
                     other = b if a == name else a if b == name else None
                     if other is not None and r.symbol(other) not in self.nonterminals:
                         needs.append(r.symbol(other))
-                self.consumers.setdefault(sym, []).append(needs)
+                self.consumers.setdefault(sym, []).append((r, needs))
+        # a collecting rule makes one list node; a second one of the same symbol is dead
+        # unless some rule takes two nodes of that symbol
+        multi = set()
+        for r in self.rules:
+            syms = [s for _, s in r.rhs]
+            multi |= {s for s in syms if syms.count(s) > 1}
+        self.single_list = {r.lhs for r in self.rules if r.collect} - multi
         # which grammar supertype symbols a lexer kind can stand for
         self.kinds_of = {}
         for sym in set(grammar.super_of(t) for t in grammar.terminals):
             for k in grammar.kinds_for(sym):
                 self.kinds_of.setdefault(k, set()).add(sym)
+        self._symtest: dict = {}
+        self._plans: dict = {}
+        self.positions: dict = {}  # primitive id -> the rule positions it may fill
+        self.position_needs: dict = {}
+        self.attached: dict = {}  # trim primitive id -> host primitive id
+        self.stable_leaf: set = set()
+        self.leaf_only: set = set()
+        self.relaxed = False  # relations that may still come true count as true
 
     # -- nodes and adjacency
     def initial(self):
@@ -293,70 +328,112 @@ class Tracer:
         for p in prims.items:
             lo, hi = prims.box_mm(p)
             nodes[p.id] = PNode(nid=p.id, sym=p.kind, prims=frozenset([p.id]),
-                                lo=tuple(lo), hi=tuple(hi), terminal=True)
+                                lo=tuple(float(v) for v in lo), hi=tuple(float(v) for v in hi),
+                                terminal=True)
         return nodes
 
     def touching(self, a: PNode, b: PNode) -> bool:
         if a.generated or b.generated:
             return False
-        for p in a.prims:
-            if self.adj[p] & b.prims:
-                return True
-        return False
+        key = (a.nid, b.nid) if a.nid < b.nid else (b.nid, a.nid)
+        hit = self._touch.get(key)
+        if hit is None:
+            adj = self.adj
+            hit = any(not adj[p].isdisjoint(b.prims) for p in a.prims)
+            self._touch[key] = hit
+        return hit
 
-    def neighbours(self, nodes, a: PNode):
-        return [n for n in nodes.values() if n.nid != a.nid and self.touching(a, n)]
+    def neighbours(self, st: State, a: PNode):
+        got = st.nb.get(a.nid)
+        if got is None:
+            got = [n for n in st.nodes.values() if n.nid != a.nid and self.touching(a, n)]
+            st.nb[a.nid] = got
+        return got
 
     def accepts(self, sym: str, node: PNode) -> bool:
         if sym in self.nonterminals:
             return (not node.terminal) and node.sym == sym
         return node.terminal and sym in self.kinds_of.get(node.sym, ())
 
+    def candidates(self, st: State, sym: str):
+        got = st.cand.get(sym)
+        if got is None:
+            got = [x for x in sorted(st.nodes.values(), key=lambda x: x.nid) if self.accepts(sym, x)]
+            st.cand[sym] = got
+        return got
+
+    def attach(self, nodes, attached: dict):
+        """Nodes with each attached piece inside its host: the host's box takes the
+        piece in (a leg with its foot stands on the floor) and its contacts."""
+        out = {k: v for k, v in nodes.items() if k not in attached}
+        for t, h in attached.items():
+            host, piece = out[h], nodes[t]
+            out[h] = PNode(nid=host.nid, sym=host.sym, prims=host.prims | piece.prims,
+                           lo=tuple(min(a, b) for a, b in zip(host.lo, piece.lo)),
+                           hi=tuple(max(a, b) for a, b in zip(host.hi, piece.hi)),
+                           terminal=True)
+        return out
+
     @staticmethod
     def key(nodes):
         return frozenset((n.sym, n.prims) for n in nodes.values())
 
+    # -- fail fast: a primitive no rule can ever take
+    STATIC_UNARY = ("on_floor", "off_floor", "near_top", "tall", "long", "centred", "low", "rail")
+
+    def untakeable(self, nodes) -> list:
+        """Primitives that no position of any rule accepts: wrong kind, or a relation of
+        that position about the node alone (on the floor, tall, ...) that its box fails.
+        No derivation can exist while one is left; the search is not started."""
+        positions = []
+        self.position_needs = {}
+        for r in self.rules:
+            for name, sym in r.rhs:
+                if sym in self.nonterminals:
+                    continue
+                unary = [x for x in r.relations if x.name in self.STATIC_UNARY
+                         and x.nodes == (name,)]
+                positions.append((r, sym, name, unary))
+                needs = []
+                for a, b in r.contacts:
+                    other = b if a == name else a if b == name else None
+                    if other is not None and r.symbol(other) not in self.nonterminals:
+                        needs.append(r.symbol(other))
+                self.position_needs[(r.id, name)] = needs
+        out = []
+        self.positions = {}
+        for x in nodes.values():
+            mine = [(r, name, sym) for r, sym, name, unary in positions
+                    if self.accepts(sym, x) and all(self.relation(u, {name: x}, None) for u in unary)]
+            self.positions[x.nid] = mine
+            if not mine:
+                out.append(x)
+        self._leaf_only()
+        return out
+
     # -- matching
-    def matches(self, rule: Rule, nodes):
+    def matches(self, rule: Rule, st: State, pin: tuple | None = None):
+        """Every way the rule's right side matches in this state (``pin``: (node name,
+        node) fixes one node)."""
         if rule.collect:
-            yield from self._collect(rule, nodes)
+            yield from self._collect(rule, st)
             return
-        names = [n for n, _ in rule.rhs]
-        sym = dict(rule.rhs)
-        optional = set(rule.optional)
-        # order: each node after one it must touch, when there is one
-        order = []
-        rest = list(names)
-        while rest:
-            pick = None
-            for n in rest:
-                if any((n, m) in rule.contacts or (m, n) in rule.contacts for m in order):
-                    pick = n
-                    break
-            if pick is None:
-                # non-optional first, then the fewest candidates
-                pick = min(rest, key=lambda n: (n in optional,
-                                                sum(1 for x in nodes.values() if self.accepts(sym[n], x))))
-            order.append(pick)
-            rest.remove(pick)
-        rel_at = {}
-        for r in rule.relations:
-            last = max(order.index(n) for n in r.nodes)
-            rel_at.setdefault(last, []).append(r)
-        con_at = {}
-        for a, b in rule.contacts:
-            last = max(order.index(a), order.index(b))
-            con_at.setdefault(last, []).append((a, b))
+        names, sym, optional, order, rel_at, con_at, touch_need = self._plan(rule)
+        # a required node without candidates: no match (an optional one may be generated)
+        if any(n not in optional and not self.candidates(st, sym[n]) for n in names):
+            self._near_note(rule, 0, len(names))
+            return
         assign: dict = {}
         used: set = set()
         best = [0]
+        nodes = st.nodes
 
         def check(i):
             for a, b in con_at.get(i, ()):
                 if not self.touching(assign[a], assign[b]):
                     return False
             for r in rel_at.get(i, ()):
-                if not self.relation(r, assign, nodes):
+                if not self.relation(r, assign, st):
                     return False
             return True
 
@@ -369,13 +446,17 @@ class Tracer:
                 return
             best[0] = max(best[0], i)
             n = order[i]
-            cands = [x for x in nodes.values() if x.nid not in used and self.accepts(sym[n], x)]
+            cands = self.candidates(st, sym[n])
+            if pin is not None and n == pin[0]:
+                cands = [x for x in cands if x.nid == pin[1].nid]
             # restrict to neighbours of an assigned node it must touch
-            for a, b in rule.contacts:
-                other = b if a == n else a if b == n else None
-                if other is not None and other in assign and not assign[other].generated:
-                    cands = [x for x in cands if self.touching(x, assign[other])]
-            for x in sorted(cands, key=lambda x: x.nid):
+            for other in touch_need.get(n, ()):
+                if not assign[other].generated:
+                    nb = self.neighbours(st, assign[other])
+                    cands = [x for x in cands if x in nb]
+            for x in cands:
+                if x.nid in used:
+                    continue
                 assign[n] = x
                 used.add(x.nid)
                 if check(i):
@@ -394,20 +475,67 @@ class Tracer:
                         del assign[n]
 
         yield from rec(0)
-        key = rule.base or rule.id
-        if best[0] > self.near.get(key, (0, 0))[0]:
-            self.near[key] = (best[0], len(names))
+        if pin is None:
+            self._near_note(rule, best[0], len(names))
 
-    def _collect(self, rule: Rule, nodes):
+    def _plan(self, rule: Rule):
+        """The order in which a rule's nodes are matched, and where each contact and
+        relation is checked: each node after one it must touch, when there is one, else
+        required nonterminals first (they have few candidates), then file order."""
+        key = rule.id
+        got = self._plans.get(key)
+        if got is not None:
+            return got
+        names = [n for n, _ in rule.rhs]
+        sym = dict(rule.rhs)
+        optional = set(rule.optional)
+        order = []
+        rest = list(names)
+        while rest:
+            pick = None
+            for n in rest:
+                if any((n, m) in rule.contacts or (m, n) in rule.contacts for m in order):
+                    pick = n
+                    break
+            if pick is None:
+                pick = min(rest, key=lambda n: (n in optional, sym[n] not in self.nonterminals,
+                                                names.index(n)))
+            order.append(pick)
+            rest.remove(pick)
+        pos = {n: i for i, n in enumerate(order)}
+        rel_at: dict = {}
+        for r in rule.relations:
+            last = max(pos[n] for n in r.nodes)
+            rel_at.setdefault(last, []).append(r)
+        con_at: dict = {}
+        for a, b in rule.contacts:
+            con_at.setdefault(max(pos[a], pos[b]), []).append((a, b))
+        touch_need: dict = {}
+        for a, b in rule.contacts:
+            if pos[a] < pos[b]:
+                touch_need.setdefault(b, []).append(a)
+            else:
+                touch_need.setdefault(a, []).append(b)
+        got = (names, sym, optional, order, rel_at, con_at, touch_need)
+        self._plans[key] = got
+        return got
+
+    def _near_note(self, rule, matched, total):
+        key = rule.base or rule.id
+        if matched > self.near.get(key, (0, 0))[0]:
+            self.near[key] = (matched, total)
+
+    def _collect(self, rule: Rule, st: State):
         """A list rule: every eligible node at once (the recursive rule applied n times,
         without its n! orders and 2^n partial lists)."""
+        if rule.lhs in self.single_list and any(
+                not n.terminal and n.sym == rule.lhs for n in st.nodes.values()):
+            return
         name, sym = rule.rhs[0]
         items = []
-        for x in sorted(nodes.values(), key=lambda x: x.nid):
+        for x in self.candidates(st, sym):
             self.budget.tick()
-            if not self.accepts(sym, x):
-                continue
-            if all(self.relation(r, {name: x}, nodes) for r in rule.relations):
+            if all(self.relation(r, {name: x}, st) for r in rule.relations):
                 items.append(x)
         if items:
             yield {f"{name}#{i}": x for i, x in enumerate(items)}
@@ -417,7 +545,9 @@ class Tracer:
         d = [min(gen.hi[k], real.hi[k]) - max(gen.lo[k], real.lo[k]) for k in range(3)]
         return all(x > 0 for x in d)
 
-    def relation(self, r, assign, nodes) -> bool:
+    def relation(self, r, assign, st) -> bool:
+        if self.relaxed and r.name not in self.MONOTONE:
+            return True
         g = self.geo
         a = [assign[n] for n in r.nodes]
         lit = r.literals
@@ -458,6 +588,8 @@ class Tracer:
             return g.long(a[0], AX[lit[0]])
         if name == "centred":
             return g.centred(a[0], AX[lit[0]])
+        if name == "low":
+            return a[0].hi[2] <= g.lo[2] + 0.25 * g.size[2]
         if name == "at_back":
             return g.at_back(a[0], a[1])
         if name == "at_front":
@@ -471,21 +603,51 @@ class Tracer:
             if node.generated:
                 return True
             side = lit[-1]
-            near = self._nearest(nodes, node, side)
+            near = self._nearest(st, node, side)
             if name == "nearest":
                 return near is not None and near.nid == a[1].nid
             if name == "nearest_not":
                 return near is None or not self._sym_test(lit[0])(near)
-            return near is None or not self._sibling(nodes, near, node, side)
+            return near is None or not self._sibling(st, near, node, side)
+        if name == "rail":
+            return (a[0].hi[2] - a[0].lo[2]) <= g.size[2] / 3
+        if name == "bridges":
+            node = a[0]
+            if node.generated:
+                return True
+            ext = [node.hi[k] - node.lo[k] for k in range(3)]
+            ax = max(range(3), key=lambda k: ext[k])
+            sym_ok = self._sym_test(lit[0])
+            cs = [n.c[ax] for n in self.neighbours(st, node) if sym_ok(n)]
+            return bool(cs) and max(cs) - min(cs) >= 0.5 * ext[ax]
+        if name == "stands_on":
+            # a neighbour below, much longer than a is thick across some horizontal axis:
+            # a rail or a shelf it stands on, not a foot the size of its own end
+            node = a[0]
+            if node.generated:
+                return True
+            sym_ok = self._sym_test(lit[0])
+            return any(sym_ok(n) and g.below(n, node)
+                       and any((n.hi[k] - n.lo[k]) >= 3 * (node.hi[k] - node.lo[k]) for k in (0, 1))
+                       for n in self.neighbours(st, node))
+        if name == "under":
+            node = a[0]
+            sym_ok = self._sym_test(lit[0])
+            return any(n.nid != node.nid and sym_ok(n) and n.c[2] > node.hi[2]
+                       and g.overlaps(node, n, 0) and g.overlaps(node, n, 1)
+                       for n in st.nodes.values())
+        if name == "touches":
+            return self.touching(a[0], a[1])
+        if name == "reaches":
+            return (self.touching(a[0], a[1])
+                    or (self.touching(a[0], a[2]) and self.touching(a[2], a[1])))
         if name == "precedes":
             return _order_key(a[0]) < _order_key(a[1])
-        if name == "low":
-            return a[0].hi[2] <= g.lo[2] + 0.25 * g.size[2]
         if name == "sticks_out":
             side = lit[0]
             ax = {"left": 0, "right": 0, "front": 1, "back": 1, "below": 2, "above": 2}[side]
             node = a[0]
-            others = [n for n in nodes.values() if n.nid != node.nid and not n.generated]
+            others = [n for n in st.nodes.values() if n.nid != node.nid and not n.generated]
             if not others:
                 return False
             if side in ("left", "front", "below"):
@@ -497,47 +659,54 @@ class Tracer:
             return out >= 0.5 * (node.hi[ax] - node.lo[ax])
         if name in ("flanked", "unflanked"):
             node = a[0]
+            key = (name, node.nid, lit)
+            got = st.near.get(key)
+            if got is not None:
+                return got
             sym_ok = self._sym_test(lit[0])
-            others = [n for n in nodes.values() if n.nid != node.nid and sym_ok(n)]
+            others = [n for n in st.nodes.values() if n.nid != node.nid and sym_ok(n)]
             if name == "unflanked":
-                return not any(SIDE_TEST[lit[1]](g, node, n) and self._facing(node, n, lit[1])
-                               for n in others)
-            ax = lit[1]
-            sides = {"x": ("left", "right"), "y": ("front", "back"), "z": ("below", "above")}[ax]
-            return all(any(SIDE_TEST[s](g, node, n) and self._facing(node, n, s) for n in others)
-                       for s in sides)
+                got = not any(SIDE_TEST[lit[1]](g, node, n) and self._facing(node, n, lit[1])
+                              for n in others)
+            else:
+                ax = lit[1]
+                sides = {"x": ("left", "right"), "y": ("front", "back"), "z": ("below", "above")}[ax]
+                got = all(any(SIDE_TEST[s](g, node, n) and self._facing(node, n, s) for n in others)
+                          for s in sides)
+            st.near[key] = got
+            return got
         if name in ("bounded", "has_neighbour", "no_neighbour"):
             node = a[0]
             if node.generated:
                 return True
-            matched = {x.nid for x in assign.values()}
             sym_ok = self._sym_test(lit[0])
             if name == "bounded":
+                matched = {x.nid for x in assign.values()}
                 ax = lit[1]
                 sides = {"x": ("left", "right"), "y": ("front", "back"), "z": ("below", "above")}[ax]
-                return all(any(sym_ok(n) and SIDE_TEST[s](g, node, n)
-                               for n in self.neighbours(nodes, node) if n.nid not in matched)
-                           for s in sides)
+                near = [n for n in self.neighbours(st, node) if n.nid not in matched and sym_ok(n)]
+                return all(any(SIDE_TEST[s](g, node, n) for n in near) for s in sides)
             found = any(sym_ok(n) and SIDE_TEST[lit[1]](g, node, n)
-                        for n in self.neighbours(nodes, node))
+                        for n in self.neighbours(st, node))
             return found if name == "has_neighbour" else not found
         raise AssertionError(name)
 
     def _beyond(self, a: PNode, n: PNode, side: str) -> bool:
         """n lies wholly past a on ``side`` (it may overlap a by less than half a)."""
-        ax, sign = {"left": (0, -1), "right": (0, 1), "front": (1, -1), "back": (1, 1),
-                    "below": (2, -1), "above": (2, 1)}[side]
+        ax, sign = SIDE_AX[side]
         t = self.geo.tol
         if sign > 0:
             return n.c[ax] > a.hi[ax] and n.lo[ax] >= a.c[ax] - t
         return n.c[ax] < a.lo[ax] and n.hi[ax] <= a.c[ax] + t
 
-    def _nearest(self, nodes, a: PNode, side: str):
+    def _nearest(self, st: State, a: PNode, side: str):
         """The nearest node facing a on ``side`` (overlapping it across the other axes)."""
-        ax, sign = {"left": (0, -1), "right": (0, 1), "front": (1, -1), "back": (1, 1),
-                    "below": (2, -1), "above": (2, 1)}[side]
+        key = (a.nid, side)
+        if key in st.near:
+            return st.near[key]
+        ax, sign = SIDE_AX[side]
         best, best_gap = None, None
-        for n in nodes.values():
+        for n in st.nodes.values():
             if n.nid == a.nid or n.generated or not self._beyond(a, n, side):
                 continue
             if not all(self.geo.overlaps(a, n, k) for k in range(3) if k != ax):
@@ -545,17 +714,16 @@ class Tracer:
             gap = (n.lo[ax] - a.hi[ax]) if sign > 0 else (a.lo[ax] - n.hi[ax])
             if best is None or (gap, n.nid) < (best_gap, best.nid):
                 best, best_gap = n, gap
+        st.near[key] = best
         return best
 
-    def _sibling(self, nodes, n: PNode, a: PNode, side: str) -> bool:
+    def _sibling(self, st: State, n: PNode, a: PNode, side: str) -> bool:
         """n is another piece like a in the same run (a shelf among shelves): a terminal
         of a's kind with a node of its kind, or a nonterminal, beyond it on both sides."""
         if not n.terminal or n.sym != a.sym:
             return False
-        opposite = {"left": "right", "right": "left", "front": "back", "back": "front",
-                    "below": "above", "above": "below"}
-        for sd in (side, opposite[side]):
-            m = self._nearest(nodes, n, sd)
+        for sd in (side, OPPOSITE[side]):
+            m = self._nearest(st, n, sd)
             if m is None or not (m.sym == a.sym or not m.terminal):
                 return False
         return True
@@ -568,28 +736,133 @@ class Tracer:
         return all(self.geo.overlaps(a, b, k) for k in range(3) if k != ax)
 
     def _sym_test(self, symbol: str):
-        """Does a node stand for ``symbol`` (a supertype, a terminal, a nonterminal or *)?"""
-        if symbol == "*":
-            return lambda n: True
-        sup = self.g.super_of(symbol)
-        if symbol in self.nonterminals:
-            return lambda n: (not n.terminal) and n.sym == symbol
-        return lambda n: n.terminal and sup in self.kinds_of.get(n.sym, ())
+        """Does a node stand for ``symbol`` (a supertype, a terminal, a nonterminal or *)?
 
-    def alive(self, nodes, made: PNode) -> bool:
-        """Can some rule still take this new node?  (Only terminal contact partners are
-        checked: a nonterminal partner may still be made.)"""
-        if made.sym == self.g.start:
+        A terminal symbol stands for a primitive that may still take that role (its kind
+        fits) or for a nonterminal holding a part that took it: a leg gathered into a pair
+        of legs is still a leg to the apron beside it, so that whether the legs or the
+        aprons were reduced first does not change what the relations say."""
+        got = self._symtest.get(symbol)
+        if got is not None:
+            return got
+        if "|" in symbol:  # any of several symbols
+            tests = [self._sym_test(x) for x in symbol.split("|")]
+            got = lambda n: any(t(n) for t in tests)  # noqa: E731
+        elif symbol == "*":
+            got = lambda n: True  # noqa: E731
+        elif symbol in self.nonterminals:
+            got = lambda n: (not n.terminal) and n.sym == symbol  # noqa: E731
+        else:
+            sup = self.g.super_of(symbol)
+            kinds = self.kinds_of
+
+            def got(n):
+                if n.terminal:
+                    return sup in kinds.get(n.sym, ())
+                return sup in n.roles
+        self._symtest[symbol] = got
+        return got
+
+    def alive(self, st: State, made: PNode, sym: str | None = None) -> bool:
+        """Can some rule still take this node (as ``sym``, by default its own symbol)?
+        (Only terminal contact partners are checked: a nonterminal partner may still be
+        made.)"""
+        sym = sym or made.sym
+        if sym == self.g.start:
             return True
-        uses = self.consumers.get(made.sym, [])
+        uses = self.consumers.get(sym, [])
         if not uses:
             return False
-        for needs in uses:
+        for r, needs in uses:
+            if r.collect and r.lhs in self.single_list and self._has_list(st, r.lhs):
+                continue  # its list is made: an item made now stays out of it
             if not needs:
                 return True
-            neigh = self.neighbours(nodes, made)
-            if all(any(n.terminal and sym in self.kinds_of.get(n.sym, ()) for n in neigh)
-                   for sym in needs):
+            neigh = self.neighbours(st, made)
+            if all(any(n.terminal and s in self.kinds_of.get(n.sym, ()) for n in neigh)
+                   for s in needs):
+                return True
+        return False
+
+    @staticmethod
+    def _has_list(st: State, sym: str) -> bool:
+        key = ("list", sym)
+        got = st.near.get(key)
+        if got is None:
+            got = any(not n.terminal and n.sym == sym for n in st.nodes.values())
+            st.near[key] = got
+        return got
+
+    def term_alive(self, st: State, x: PNode) -> bool:
+        """Can some rule still take this primitive?  A position it may fill needs its
+        terminal contact partners among its neighbours, and a one-node rule must make a
+        node some rule can take (a handle whose door was taken without it is dead)."""
+        nb = None
+        for r, name, _sym in self.positions.get(x.nid, ()):
+            needs = self.position_needs[(r.id, name)]
+            if needs:
+                if nb is None:
+                    nb = self.neighbours(st, x)
+                if not all(any(n.terminal and s in self.kinds_of.get(n.sym, ()) for n in nb)
+                           for s in needs):
+                    continue
+            if len(r.rhs) == 1 and not self.alive(st, x, r.lhs):
+                continue
+            return True
+        return False
+
+    # relations whose truth for a match of primitives can only be lost, never gained, as
+    # other nodes are reduced (a neighbour's roles are among the roles its kind allowed)
+    MONOTONE = {"below", "above", "left_of", "right_of", "front_of", "behind", "spans",
+                "between", "within", "overlaps", "level", "smaller", "mirror", "at_back",
+                "at_front", "covers", "precedes", "touches", "reaches", "on_floor",
+                "off_floor", "near_top", "tall", "long", "centred", "low", "rail",
+                "has_neighbour", "bounded", "bridges", "under", "stands_on"}
+
+    def _leaf_only(self):
+        """Primitives that only rules of terminals (leaf rules) can take.  Such a rule's
+        match, with its other relations taken as true (they may still come true as the
+        state changes), can only be lost as other nodes are reduced: once none matches a
+        primitive, none ever will."""
+        leaf = {r.id for r in self.rules if all(s not in self.nonterminals for _, s in r.rhs)}
+        self.stable_leaf = leaf
+        self.leaf_only = {pid for pid, pos in self.positions.items()
+                          if pos and all(r.id in leaf for r, _, _ in pos)}
+
+    def leaf_dead(self, st: State):
+        """A primitive that only leaf rules can take, left with no match at all (or None)."""
+        for x in st.nodes.values():
+            if not x.terminal or x.nid not in self.leaf_only:
+                continue
+            ok = False
+            self.relaxed = True
+            try:
+                for r, name, _sym in self.positions[x.nid]:
+                    if r.collect:
+                        if (r.lhs in self.single_list and self._has_list(st, r.lhs)):
+                            continue
+                        if all(self.relation(q, {name: x}, st) for q in r.relations):
+                            ok = True
+                            break
+                        continue
+                    if next(iter(self.matches(r, st, pin=(name, x))), None) is not None:
+                        ok = True
+                        break
+            finally:
+                self.relaxed = False
+            if not ok:
+                return x
+        return None
+
+    def dead_around(self, st: State, made: PNode) -> bool:
+        """Did this contraction leave a neighbour that no rule can take any more?"""
+        for n in self.neighbours(st, made):
+            if n.generated:
+                continue
+            if n.terminal:
+                if not self.term_alive(st, n):
+                    return True
+            elif not self.alive(st, n):
                 return True
         return False
 
@@ -597,14 +870,23 @@ class Tracer:
         real = [x for x in m.values() if not x.generated]
         lo = tuple(min(x.lo[k] for x in m.values()) for k in range(3))
         hi = tuple(max(x.hi[k] for x in m.values()) for k in range(3))
+        roles = set()
+        for name, x in m.items():
+            if x.generated:
+                continue
+            if x.terminal:
+                roles.add(rule.symbol(name.split("#")[0]))
+            else:
+                roles |= x.roles
         made = PNode(nid=self.next_id, sym=rule.lhs, prims=frozenset().union(*(x.prims for x in real)),
-                     lo=lo, hi=hi, terminal=False)
+                     lo=lo, hi=hi, terminal=False, roles=frozenset(roles))
         self.next_id += 1
-        new = {k: v for k, v in nodes.items() if all(v.nid != x.nid for x in real)}
+        gone = {x.nid for x in real}
+        new = {k: v for k, v in nodes.items() if v.nid not in gone}
         new[made.nid] = made
         return new, Applied(rule=rule, mapping=dict(m), made=made)
 
-    def solve(self, nodes, trail):
+    def solve(self, nodes, trail, st: State | None = None):
         if len(nodes) == 1:
             only = next(iter(nodes.values()))
             if only.sym == self.g.start and not only.terminal:
@@ -614,16 +896,19 @@ class Tracer:
             return None
         if self.best_nodes is None or len(nodes) < len(self.best_nodes):
             self.best_nodes = nodes
+        st = st or State(nodes)
         for rule in self.rules:
             if rule.lhs == self.g.start and len(rule.rhs) < len(nodes) - len(rule.optional):
                 continue  # the start rule must take every node that is left
-            for m in self.matches(rule, nodes):
+            for m in self.matches(rule, st):
                 if rule.lhs == self.g.start and len([x for x in m.values() if not x.generated]) != len(nodes):
                     continue
                 new, app = self.contract(nodes, rule, m)
-                if not self.alive(new, app.made):
+                nst = State(new)
+                if (not self.alive(nst, app.made) or self.dead_around(nst, app.made)
+                        or self.leaf_dead(nst) is not None):
                     continue
-                found = self.solve(new, trail + [app])
+                found = self.solve(new, trail + [app], nst)
                 if found is not None:
                     return found
         self.failed.add(key)
@@ -632,7 +917,11 @@ class Tracer:
 
 # ---------------------------------------------------------------- results
 
-def _result(grammar: Grammar, graph: PrimitiveGraph, trail: list[Applied], geo: Geometry) -> ParseResult:
+TRIM = "trim"  # the part name and role of an attached piece
+
+
+def _result(grammar: Grammar, graph: PrimitiveGraph, trail: list[Applied], geo: Geometry,
+            attached: dict | None = None) -> ParseResult:
     res = ParseResult(ok=True, grammar=grammar.name, grammar_sha256=grammar.sha256,
                       furniture_type=grammar.furniture_type, variant=graph.variant, graph=graph)
     res.applied = trail
@@ -662,7 +951,7 @@ def _result(grammar: Grammar, graph: PrimitiveGraph, trail: list[Applied], geo: 
                 })
                 node_key = f"G{gen_count}"
             else:
-                (pid,) = node.prims
+                (pid,) = [p for p in node.prims if p not in (attached or {})]
                 res.roles[pid] = sym
                 res.labels[pid] = label
                 node_key = pid
@@ -681,8 +970,10 @@ def _result(grammar: Grammar, graph: PrimitiveGraph, trail: list[Applied], geo: 
             continue
         if (a, b) in joints or (b, a) in joints:
             continue
-        through = runs_through(prims.by_id(a), prims.by_id(b))
         la, lb = res.labels[a], res.labels[b]
+        if frozenset((la, lb)) in grammar.joint_none:
+            continue  # they touch, but nothing joins them (a shelf behind a door)
+        through = runs_through(prims.by_id(a), prims.by_id(b))
         if through == "a":
             joints[(b, a)] = "geometry"
         elif through == "b":
@@ -695,9 +986,17 @@ def _result(grammar: Grammar, graph: PrimitiveGraph, trail: list[Applied], geo: 
             va = prims.by_id(a).voxels
             vb = prims.by_id(b).voxels
             joints[(a, b) if (va, a) < (vb, b) else (b, a)] = "size"
+    # attached pieces: part of their host, fixed to it, added in the host's step
+    for t, h in sorted((attached or {}).items()):
+        res.roles[t] = TRIM
+        res.labels[t] = TRIM
+        joints[(t, h)] = "attachment"
     res.joints = sorted([a, b, s] for (a, b), s in joints.items()
                         if isinstance(a, int) and isinstance(b, int))
     res.steps = assembly_steps(trail, grammar, keys)
+    if attached:
+        for step in res.steps:
+            step += [t for t, h in sorted(attached.items()) if h in step]
     return res
 
 
@@ -754,34 +1053,194 @@ def assembly_steps(trail: list[Applied], grammar: Grammar, keys: dict) -> list[l
     return steps
 
 
+def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
+                tiny: float = 0.01) -> dict:
+    """Small pieces that become part of a larger part they sit on: trims, caps, mouldings,
+    face-frame stiles, a foot under a leg, a knob on an apron.  A piece of at most
+    ``tiny`` of the model's voxels is attached to its largest neighbour (its host) when it
+    has at most ``share`` of its voxels, and of every other part it touches, other small
+    pieces aside (a thinly filled block is no host); the smallest go first, and an attached piece's
+    contacts count as its host's, so that a foot made of several fragments joins its leg
+    piece by piece; a tiny group of pieces touching nothing else joins the nearest part.
+    With ``candidates`` (pieces no rule can take) a piece only needs to be that small
+    against its host, its largest neighbour.  Returns {trim primitive id: host id}."""
+    prims = graph.primitives
+    by_id = {p.id: p for p in prims.items}
+    nb: dict = {p.id: set() for p in prims.items}
+    for a, b in graph.contacts:
+        nb[a].add(b)
+        nb[b].add(a)
+
+    size = {p.id: (p.voxels,) for p in prims.items}  # grows as pieces join a host
+
+    def small(x, y):
+        return size[x][0] <= share * size[y][0]
+
+    out: dict = {}
+    root = {p.id: p.id for p in prims.items}
+    total = sum(p.voxels for p in prims.items)
+
+    def host_of(x):
+        hs = {root[q] for q in nb[x]} - {x}
+        if len(hs) > 1:
+            hs = {q for q in hs if by_id[q].fill >= 0.25 or by_id[q].kind != "block"}
+        return max(hs, key=lambda q: (size[q][0], -q)) if hs else None
+
+    def fragment(q, hosts_ok):
+        """q is another tiny piece (a fragment of the same trim, a piece of a face frame)."""
+        return size[q][0] <= tiny * total
+    order = sorted(by_id, key=lambda q: (size[q][0], q))
+    for pid in order:
+        if candidates is not None and pid not in candidates:
+            continue
+        if candidates is None and size[pid][0] > tiny * total:
+            continue
+        hosts = {root[q] for q in nb[pid]} - {pid}
+        # a thinly filled block (a diagonal brace, a curved rim in its bounding box)
+        # holds only a piece that touches nothing else: its box says little
+        if len(hosts) > 1:
+            hosts = {q for q in hosts if by_id[q].fill >= 0.25 or by_id[q].kind != "block"}
+        if not hosts:
+            continue
+        host = max(hosts, key=lambda q: (size[q][0], -q))
+        if not small(pid, host):
+            continue
+        # a part it touches that is not small beside it holds it as much as the host
+        # does (a rail between two legs is no trim of either); other small pieces
+        # beside it are fragments of the same trim
+        if candidates is None and not all(small(pid, q) or fragment(q, {host, pid})
+                                          for q in hosts if q != host):
+            continue
+        out[pid] = host
+        for q, r in root.items():
+            if r == pid:
+                root[q] = host
+        size[host] = (size[host][0] + size[pid][0],)
+        for q in nb[pid]:  # the host now touches what the piece touched
+            if q != host:
+                nb[host].add(q)
+                nb[q].add(host)
+    if candidates is None:
+        # a small piece the mesh leaves floating apart from the piece (an ornament, a knob
+        # not quite touching): a tiny component of the contact graph joins the nearest part
+        comp: dict = {}
+        for p0 in by_id:
+            if p0 in comp:
+                continue
+            todo, seen = [p0], {p0}
+            while todo:
+                x = todo.pop()
+                for y in nb[x]:
+                    if y not in seen:
+                        seen.add(y)
+                        todo.append(y)
+            for x in seen:
+                comp[x] = frozenset(seen)
+        groups = set(comp.values())
+        if len(groups) > 1:
+            main = max(groups, key=lambda c: (sum(by_id[x].voxels for x in c), min(c)))
+            for c in groups:
+                if c == main or sum(by_id[x].voxels for x in c) > tiny * total:
+                    continue
+                lo_c = np.min([prims.box_mm(by_id[x])[0] for x in c], axis=0)
+                hi_c = np.max([prims.box_mm(by_id[x])[1] for x in c], axis=0)
+
+                def gap(q, lo_c=lo_c, hi_c=hi_c):
+                    qlo, qhi = prims.box_mm(by_id[q])
+                    d = np.maximum(0, np.maximum(qlo - hi_c, lo_c - qhi))
+                    return float(np.linalg.norm(d))
+                near = min((q for q in main if q not in out), key=lambda q: (gap(q), q), default=None)
+                if near is not None:
+                    for x in c:
+                        out[x] = near
+                        root[x] = root[near]
+    # every trim points at a host that is itself a part
+    return {t: root[t] for t in out}
+
+
 def parse_graph(grammar: Grammar, graph: PrimitiveGraph, budget: Budget) -> ParseResult:
+    """Backward tracing in tiers, each tried only when the ones before find nothing:
+    the regular rules; then with the fallback rules (the paper's extra rules 17-19);
+    then with attachments: first the pieces no rule can take at all, then every small
+    piece touching one part only, become trims of the part they sit on.  Each tier has
+    its share of what is left of the budget."""
     t0 = time.perf_counter()
     reason = ""
     trail = None
-    # the regular rules first; the fallback rules (the paper's extra rules 17-19)
-    # only for a model the regular rules cannot derive
-    passes = [False, True] if any(r.fallback for r in grammar.rules) else [False]
-    for fallback in passes:
+    has_fallback = any(r.fallback for r in grammar.rules)
+    tiers = [(False, "none")] + ([(True, "none")] if has_fallback else [])
+    tiers += [(has_fallback, "stuck"), (has_fallback, "small")]
+    stuck: list = []
+    attached: dict = {}
+    tracer = None
+    best_tracer = None  # the tier that came nearest, for the failure report
+    nodes = None
+    done_keys = set()
+    for k, (fallback, attach) in enumerate(tiers):
         tracer = Tracer(grammar, graph, budget, fallback=fallback)
         nodes = tracer.initial()
+        stuck_now = tracer.untakeable(nodes)
+        attached = {}
+        if attach != "none":
+            if attach == "stuck":
+                attached = attachments(graph, {n.nid for n in stuck_now})
+            else:
+                attached = attachments(graph)
+                attached.update({t: h for t, h in attachments(
+                    graph, {n.nid for n in stuck_now} - set(attached)).items() if t not in attached})
+            if not attached:
+                continue
+            nodes = tracer.attach(nodes, attached)
+            # what each part may be is decided again on the parts with their trims
+            left_stuck = tracer.untakeable(nodes)
+        else:
+            left_stuck = stuck_now
+        if attach == "none":
+            stuck = left_stuck
+        key = (fallback, frozenset(attached))
+        if left_stuck or key in done_keys:
+            continue  # no rule of this tier can take them: fail without a search
+        done_keys.add(key)
+        tracer.attached = attached
+        left = len(tiers) - k
+        tier_budget = Budget(max_steps=budget.steps + max(1, (budget.max_steps - budget.steps) // left),
+                             deadline=time.perf_counter() + max(0.0, budget.deadline - time.perf_counter()) / left,
+                             steps=budget.steps)
+        tracer.budget = tier_budget
         try:
-            trail = tracer.solve(nodes, [])
+            st0 = State(nodes)
+            dead = tracer.leaf_dead(st0)
+            if dead is not None:
+                trail = None
+                if attach == "none":
+                    stuck = [dead]  # no rule can take it, whatever else is reduced
+            else:
+                trail = tracer.solve(nodes, [], st0)
         except _OutOfBudget:
             trail = None
-            reason = f"search limit reached after {budget.steps} matching steps"
-            break
+            reason = f"search limit reached after {tier_budget.steps} matching steps"
+        budget.steps = tier_budget.steps
         if trail is not None:
             break
+        if tracer.best_nodes is not None and (
+                best_tracer is None or len(tracer.best_nodes) < len(best_tracer.best_nodes)):
+            best_tracer = tracer
+        if time.perf_counter() > budget.deadline or budget.steps >= budget.max_steps:
+            break
     if trail is not None:
-        res = _result(grammar, graph, trail, tracer.geo)
+        res = _result(grammar, graph, trail, tracer.geo, attached)
     else:
+        if best_tracer is not None:
+            tracer = best_tracer
         best = tracer.best_nodes or nodes
         left = sorted(p for n in best.values() if n.terminal for p in n.prims)
+        if stuck and not reason:
+            left = sorted(p for n in stuck for p in n.prims)
         near = max(tracer.near.items(), key=lambda kv: (kv[1][0] / max(1, kv[1][1]), kv[0]),
                    default=(None, (0, 0)))
         prims = graph.primitives
         desc = ", ".join(_describe(prims, p) for p in left[:6]) + (" ..." if len(left) > 6 else "")
-        if not reason:
+        if not reason or (stuck and left):
             reason = (f"{len(left)} primitive(s) left unmatched: {desc}" if left
                       else "the parts do not fit together as any rule says")
         res = ParseResult(ok=False, grammar=grammar.name, grammar_sha256=grammar.sha256,
@@ -816,12 +1275,14 @@ def load_builtin(name_or_type: str) -> list[Grammar]:
 
 
 def parse(analysis, furniture_type: str = "auto", grammars: list[Grammar] | None = None,
-          max_steps: int = LIMITS.max_parse_steps, time_limit_s: float = 5.0) -> ParseResult:
+          max_steps: int = LIMITS.max_parse_steps, time_limit_s: float = 4.0) -> ParseResult:
     """Parse every primitive graph with every candidate grammar; the first that reaches S.
 
     With ``--type auto`` every grammar is tried; when several parse, the tie is
     broken by the model's proportions against real products of each type, then
-    by fewer completed parts (docs/parsing.md).
+    by fewer completed parts (docs/parsing.md).  The search is bounded by
+    ``max_steps`` matching steps per grammar and ``time_limit_s`` seconds in all
+    (shared out between the grammars), and fails cleanly at the limit.
     """
     from .orient import proportion_distance
 
@@ -830,8 +1291,10 @@ def parse(analysis, furniture_type: str = "auto", grammars: list[Grammar] | None
         raise ParseError(f"no grammar for furniture type {furniture_type!r}")
     results = []
     deadline = time.perf_counter() + time_limit_s
-    for g in grammars:
-        budget = Budget(max_steps=max_steps, deadline=deadline)
+    for k, g in enumerate(grammars):
+        # each grammar its share of the time left, so the first cannot starve the others
+        share = max(0.0, deadline - time.perf_counter()) / (len(grammars) - k)
+        budget = Budget(max_steps=max_steps, deadline=time.perf_counter() + share)
         best = None
         for gi, graph in enumerate(analysis.graphs.graphs):
             r = parse_graph(g, graph, budget)

@@ -1,0 +1,184 @@
+"""Structural-analysis parse rates on the shared models and the examples.
+
+    .venv/bin/python scripts/parse_rates.py [--sets SET,...] [--only NAME,...] [--auto]
+                                             [--save FILE] [--compare FILE] [-j N]
+
+For every model of ../shared/data/meshes/MANIFEST.tsv (and examples/*.obj, in mm) it
+runs the analysis up to the contact graphs (cached in scripts/.cache, keyed by the
+source of the stages before the parser, so parser and grammar changes re-parse only),
+then parses with the manifest's type (and with ``--auto``, with --type auto) and prints
+per model: ok, seconds, search steps, the reason of a failure; per set: the rates; and
+the median and max parse time.  ``--save`` writes the outcomes as JSON, ``--compare``
+prints what changed against such a file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import hashlib
+import json
+import pickle
+import statistics
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+MESHES = ROOT.parent / "shared" / "data" / "meshes"
+CACHE = ROOT / "scripts" / ".cache"
+PRE_PARSE = ["orient.py", "voxelize.py", "lex.py", "contacts.py", "mesh_io.py", "records.py",
+             "constants.py", "pipeline.py"]
+
+
+def _code_key() -> str:
+    h = hashlib.sha256()
+    for name in PRE_PARSE:
+        h.update((ROOT / "src" / "flatpack" / name).read_bytes())
+    return h.hexdigest()[:16]
+
+
+def models():
+    out = []
+    with open(MESHES / "MANIFEST.tsv") as fh:
+        for row in csv.DictReader(fh, delimiter="\t"):
+            out.append({"name": row["file"], "path": str(MESHES / row["file"]),
+                        "type": row["type"], "set": row["set"], "units": "auto"})
+    for p in sorted((ROOT / "examples").glob("*.obj")):
+        truth = json.loads(p.with_suffix(".parts.json").read_text())
+        out.append({"name": p.name, "path": str(p), "type": truth["object_type"],
+                    "set": "examples", "units": "mm"})
+    return out
+
+
+def analysis(m: dict, ftype: str):
+    from flatpack.pipeline import AnalysisOptions, analyse
+    up = m.get("up", "auto")
+    key = hashlib.sha256(f"{m['path']}|{ftype}|{m['units']}|{up}|{_code_key()}".encode()).hexdigest()[:20]
+    f = CACHE / f"{Path(m['path']).stem}-{ftype}-{key}.pkl"
+    if f.exists():
+        try:
+            return pickle.loads(f.read_bytes())
+        except Exception:  # noqa: BLE001 - a stale or broken cache file is rebuilt
+            pass
+    a = analyse(m["path"], AnalysisOptions(furniture_type=ftype, units=m["units"], up=up), structural=False)
+    CACHE.mkdir(parents=True, exist_ok=True)
+    f.write_bytes(pickle.dumps(a))
+    return a
+
+
+def truth_check(m: dict, res) -> str:
+    """For an example: do the parsed roles agree with the truth file?  '' when they do."""
+    if m["set"] != "examples" or not res.ok:
+        return ""
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from roles_check import compare_roles
+    return compare_roles(Path(m["path"]), res)
+
+
+def run_one(args):
+    m, ftype = args
+    import flatpack.orient  # noqa: F401 - imported by the pipeline before the parser runs
+    from flatpack import parse as parse_mod
+    try:
+        a = analysis(m, ftype)
+    except Exception as exc:  # noqa: BLE001
+        return {"name": m["name"], "set": m["set"], "type": ftype, "ok": False,
+                "reason": f"analysis failed: {exc}", "seconds": 0.0, "steps": 0, "chosen": ""}
+    t0 = time.perf_counter()
+    res = parse_mod.parse(a, ftype)
+    dt = time.perf_counter() - t0
+    labels = sorted(set(res.labels.values())) if res.ok else []
+    out = {"name": m["name"], "set": m["set"], "type": ftype, "ok": bool(res.ok),
+           "reason": res.reason if not res.ok else "", "seconds": round(dt, 4),
+           "steps": res.search_steps, "chosen": res.furniture_type if res.ok else "",
+           "nearest": res.nearest, "labels": labels, "prims": len(a.primitives.items),
+           "derivation": res.derivation if res.ok else []}
+    if res.ok and m["set"] == "examples":
+        try:
+            out["truth"] = truth_check(m, res)
+        except Exception as exc:  # noqa: BLE001
+            out["truth"] = f"truth check failed: {exc}"
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--sets", default="")
+    ap.add_argument("--only", default="")
+    ap.add_argument("--auto", action="store_true", help="also parse with --type auto")
+    ap.add_argument("--save", default="")
+    ap.add_argument("--compare", default="")
+    ap.add_argument("-j", type=int, default=2)
+    ap.add_argument("-v", action="store_true", help="print labels and derivations")
+    args = ap.parse_args(argv)
+    ms = models()
+    if args.sets:
+        keep = set(args.sets.split(","))
+        ms = [m for m in ms if m["set"] in keep]
+    if args.only:
+        keep = set(args.only.split(","))
+        ms = [m for m in ms if m["name"] in keep or Path(m["name"]).stem in keep]
+    jobs = [(m, m["type"]) for m in ms]
+    if args.auto:
+        jobs += [(m, "auto") for m in ms]
+    with ProcessPoolExecutor(max_workers=max(1, args.j)) as ex:
+        rows = list(ex.map(run_one, jobs))
+    manifest_type = {m["name"]: m["type"] for m in ms}
+    for r in rows:
+        flag = "ok " if r["ok"] else "-- "
+        extra = ""
+        if r["type"] == "auto" and r["ok"]:
+            extra = f" auto->{r['chosen']}" + ("" if r["chosen"] == manifest_type[r["name"]]
+                                               else " WRONG TYPE")
+        if r.get("truth"):
+            extra += f" TRUTH: {r['truth']}"
+        print(f"{flag}{r['set']:<26} {r['name']:<32} {r['type']:<7} {r['seconds']:7.3f}s "
+              f"{r['steps']:>7} {r.get('prims', 0):>3}p {extra}{r['reason'][:150]}")
+        if args.v and r["ok"]:
+            print("      ", " ".join(r["labels"]), "|", " ".join(r["derivation"]))
+    print()
+    sets = []
+    for r in rows:
+        if r["set"] not in sets:
+            sets.append(r["set"])
+    for s in sets:
+        typed = [r for r in rows if r["set"] == s and r["type"] != "auto"]
+        auto = [r for r in rows if r["set"] == s and r["type"] == "auto"]
+        line = f"{s:<26} typed {sum(r['ok'] for r in typed):>2}/{len(typed):<2}"
+        if auto:
+            ok = [r for r in auto if r["ok"]]
+            right = sum(r["chosen"] == manifest_type[r["name"]] for r in ok)
+            line += f"   auto {len(ok):>2}/{len(auto):<2} right type {right}/{len(ok)}"
+        print(line)
+    secs = [r["seconds"] for r in rows]
+    if secs:
+        worst = max(rows, key=lambda r: r["seconds"])
+        print(f"parse time: median {statistics.median(secs):.3f}s, max {worst['seconds']:.3f}s "
+              f"({worst['name']} {worst['type']})")
+    auto_ok = [r for r in rows if r["type"] == "auto" and r["ok"]]
+    if auto_ok:
+        right = sum(r["chosen"] == manifest_type[r["name"]] for r in auto_ok)
+        print(f"auto picks the manifest's type on {right}/{len(auto_ok)} parsed models "
+              f"({100 * right / len(auto_ok):.0f}%)")
+    if args.compare:
+        old = {(r["name"], r["type"]): r for r in json.loads(Path(args.compare).read_text())}
+        print("\nchanges against", args.compare)
+        for r in rows:
+            o = old.get((r["name"], r["type"]))
+            if o is None:
+                continue
+            if o["ok"] != r["ok"] or (r["type"] == "auto" and o.get("chosen") != r.get("chosen")):
+                print(f"  {r['name']:<32} {r['type']:<7} {'ok' if o['ok'] else 'fail'}"
+                      f"{'/' + o['chosen'] if o.get('chosen') else ''} -> "
+                      f"{'ok' if r['ok'] else 'fail'}{'/' + r['chosen'] if r.get('chosen') else ''}"
+                      f"  {r['reason'][:100]}")
+    if args.save:
+        Path(args.save).write_text(json.dumps(rows, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
