@@ -14,7 +14,7 @@ from flatpack.samplekit import sample_kit
 from flatpack.solve import AxisSystem, BoxSystem
 from flatpack.verify import check
 
-PARSING_EXAMPLES = ["billy", "cabinet-wheels", "table-4legs", "trestle-table"]
+PARSING_EXAMPLES = ["alve", "billy", "cabinet-wheels", "desk-panels", "table-4legs", "trestle-table"]
 
 
 def _match(kit, truth):
@@ -25,8 +25,18 @@ def _match(kit, truth):
         best = None
         for q in truth["parts"]:
             qlo, qhi = np.array(q["min_mm"]), np.array(q["max_mm"])
-            ov = np.prod(np.clip(np.minimum(hi, qhi + 1) - np.maximum(lo, qlo - 1), 0, None))
-            union = np.prod(np.maximum(hi - lo, 1)) + np.prod(np.maximum(qhi - qlo, 1)) - ov
+            plo, phi = lo, hi
+            if q.get("surface_only"):
+                # a surface has no thickness: compare the two in-plane extents, and only if
+                # the part lies within its nominal thickness (plus a voxel) of the surface
+                thin = int(np.argmin(qhi - qlo))
+                reach = 2.0 * q.get("nominal_thickness_mm", 3.0) + 10.0
+                if lo[thin] > qhi[thin] + reach or hi[thin] < qlo[thin] - reach:
+                    continue
+                keep = [a for a in range(3) if a != thin]
+                plo, phi, qlo, qhi = lo[keep], hi[keep], qlo[keep], qhi[keep]
+            ov = np.prod(np.clip(np.minimum(phi, qhi + 1) - np.maximum(plo, qlo - 1), 0, None))
+            union = np.prod(np.maximum(phi - plo, 1)) + np.prod(np.maximum(qhi - qlo, 1)) - ov
             iou = ov / union
             if best is None or iou > best[0]:
                 best = (iou, q)

@@ -354,8 +354,9 @@ def assign_materials(drafts: list[Draft], config: Config, object_type: str, diag
                 d.thin_axis = long_ax
                 d.evidence.append(f"bought round {d.name} of {dia:g} mm diameter")
             else:
-                d.section_mm = tuple(float(round(v)) for v in d.size)
                 d.thin_axis = long_ax
+                d.section_mm = tuple(float(round(float(d.size[k]))) for k in range(3)
+                                     if k != long_ax)  # the cross axes, in order
                 d.evidence.append(f"bought {d.name}")
             d.thickness_mm = float(min(d.section_mm))
 
@@ -367,15 +368,20 @@ def _touch(a: Draft, b: Draft, tol: float) -> bool:
 
 
 def contact_axis(a: Draft, b: Draft, tol: float) -> tuple[int, int] | None:
-    """Where a ends at b: (axis, side of b on which a's body lies), or None."""
+    """Where a ends at b: (axis, side of b on which a's body lies), or None.
+
+    Among the axes along which a ends inside b's range, the one the two boxes overlap
+    least on is where they meet (a door over a side's front edge meets it along the
+    depth, not along the side's thin axis); ties go to the axis b is thinnest along.
+    """
     best = None
     for k in range(3):
         starts_in = (b.lo[k] - tol <= a.lo[k] <= b.hi[k] + tol) and a.hi[k] > b.hi[k] + tol
         ends_in = (b.lo[k] - tol <= a.hi[k] <= b.hi[k] + tol) and a.lo[k] < b.lo[k] - tol
+        overlap = max(0.0, float(min(a.hi[k], b.hi[k]) - max(a.lo[k], b.lo[k])))
         for ok, side in ((starts_in, 1), (ends_in, -1)):
             if ok:
-                # prefer the axis along which b is thinnest: a meets b's face
-                key = (float(b.hi[k] - b.lo[k]), k)
+                key = (round(overlap / max(tol, 1e-9)), float(b.hi[k] - b.lo[k]), k)
                 if best is None or key < best[0]:
                     best = (key, (k, side))
     return None if best is None else best[1]
@@ -473,15 +479,24 @@ def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list,
     for i, d in enumerate(drafts):
         if d.supply == "sheet" and d.shape in ("panel", "profile"):
             t = d.thin_axis
+            if d.surface_only:
+                # a surface in the model: its plane is the face that lies on the mesh
+                lo_on, hi_on = exact(d, t, False), exact(d, t, True)
+                if hi_on and not lo_on:
+                    sys.lo0[i, t] = d.hi[t]
+                elif lo_on and not hi_on:
+                    sys.hi0[i, t] = d.lo[t]
             sys.size(i, t, d.thickness_mm, f"{d.key} thickness")
             anchor = rule_for(d.name).get("anchor", "centre")
             if anchor == "outer":
-                # trust the face on the outside of the piece
+                # trust the face on the outside of the piece; a surface-only panel is a
+                # plane the parts behind it end at, so its thickness grows outwards
                 outer_high = abs(d.hi[t] - hi_all[t]) < abs(d.lo[t] - lo_all[t])
                 if abs(d.hi[t] - hi_all[t]) > tol and abs(d.lo[t] - lo_all[t]) > tol:
                     outer_high = d.centre[t] > (lo_all[t] + hi_all[t]) / 2
-                sys.trust(i, outer_high, t, 20.0)
-                sys.trust(i, not outer_high, t, 0.05)
+                keep = (not outer_high) if d.surface_only else outer_high
+                sys.trust(i, keep, t, 20.0)
+                sys.trust(i, not keep, t, 0.05)
         elif d.section_mm:
             if d.name == "wheel":
                 dia, _, width = d.section_mm
@@ -595,6 +610,7 @@ def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
                      diags: list) -> None:
     walls = [d for d in drafts if d.name in ("side", "divider")]
     backs = [d for d in drafts if d.name == "back"]
+    horizontals = [d for d in drafts if d.name in ("bottom", "top", "shelf", "fixed-shelf")]
     g = sum(1 for d in drafts if d.key.startswith("g")) + 1
     for front in [d for d in drafts if d.name == "drawer"]:
         left = [w for w in walls if w.hi[0] <= front.centre[0] and w.lo[2] < front.centre[2] < w.hi[2]]
@@ -614,16 +630,31 @@ def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
         if slide > depth_room + 1e-6 or x1 - x0 < 100:
             _diag(diags, "W231", f"no room for a drawer box behind {front.key}", [front.key])
             continue
-        box_h = max(60.0, float(front.size[2]) - 2 * DRAWER_HEIGHT_CLEARANCE_MM)
-        z0 = front.lo[2] + DRAWER_HEIGHT_CLEARANCE_MM
         side_mat = config.material(config.stock["drawer_box"])
         bot_mat = config.material(config.stock["drawer_bottom"])
         ts, tb = side_mat.thickness_mm, bot_mat.thickness_mm
+        # the opening: from the panel below to the panel above, within the front's height
+        # (an overlay front covers the edge of the bottom or shelf it closes)
+        xs = (x0, x1)
+        below = [h.hi[2] for h in horizontals if h.hi[2] <= front.centre[2]
+                 and h.lo[0] < xs[1] and h.hi[0] > xs[0] and h.hi[1] > y0]
+        above = [h.lo[2] for h in horizontals if h.lo[2] >= front.centre[2]
+                 and h.lo[0] < xs[1] and h.hi[0] > xs[0] and h.hi[1] > y0]
+        floor = max(below + [float(front.lo[2])])
+        ceiling = min(above + [float(front.hi[2])])
+        half = DRAWER_HEIGHT_CLEARANCE_MM / 2
+        z0 = max(floor, float(front.lo[2])) + half + tb  # the top of the drawer bottom
+        top_z = min(ceiling, float(front.hi[2])) - half
+        box_h = top_z - z0
+        if box_h < 40:
+            _diag(diags, "W232", f"the opening behind drawer front {front.key} is too low "
+                                 "for a drawer box", [front.key])
+            continue
         y1 = y0 + slide
         boxes = [
             ("drawer-side", "left", [x0, y0, z0], [x0 + ts, y1, z0 + box_h], 0, side_mat),
             ("drawer-side", "right", [x1 - ts, y0, z0], [x1, y1, z0 + box_h], 0, side_mat),
-            ("drawer-back", "", [x0 + ts, y1 - ts, z0 + tb], [x1 - ts, y1, z0 + box_h], 1, side_mat),
+            ("drawer-back", "", [x0 + ts, y1 - ts, z0], [x1 - ts, y1, z0 + box_h], 1, side_mat),
             ("drawer-bottom", "", [x0, y0, z0 - tb], [x1, y1, z0], 2, bot_mat),
         ]
         made = []

@@ -332,29 +332,72 @@ def refine_box(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float 
     lo = grid.to_mm(p.lo)
     hi = grid.to_mm(p.hi)
     new_lo, new_hi = lo.copy(), hi.copy()
+    moved = np.zeros((3, 2), dtype=bool)
     for k in range(3):
         o = [j for j in range(3) if j != k]
         lo2 = lo[o] + 0.25 * pitch
         hi2 = hi[o] - 0.25 * pitch
         if np.any(hi2 <= lo2):
             lo2, hi2 = lo[o], hi[o]
+        foot = float(np.prod(hi2 - lo2))
         for high in (False, True):
             face = hi[k] if high else lo[k]
-            found = planes.area_by_plane(k, 1 if high else -1, face, window * pitch, lo2, hi2)
-            # the part's own face lies in the box's outermost voxel layer: a plane more
-            # than half a voxel outside the box is the face of a part in front of it
-            # (a door over a side's front edge), not this part's
-            found = {c: a for c, a in found.items()
-                     if (c <= face + 0.5 * pitch if high else c >= face - 0.5 * pitch)}
+            found = {}
+            # look in the box's outer voxel layers first, then deeper: a part that grew
+            # through a small gap into its neighbour has its own face further inside
+            for reach in (window, window + 1.0):
+                cand = planes.area_by_plane(k, 1 if high else -1, face, reach * pitch, lo2, hi2)
+                # the part's own face lies in the box's outermost voxel layer: a plane more
+                # than half a voxel outside the box is the face of a part in front of it
+                # (a door over a side's front edge), not this part's; and a plane must
+                # carry a good share of the footprint, not a stray sliver
+                found = {c: a for c, a in cand.items()
+                         if (c <= face + 0.5 * pitch if high else c >= face - 0.5 * pitch)
+                         and a >= 0.2 * foot}
+                if found:
+                    break
             if found:
                 plane = max(found.items(), key=lambda kv: (kv[1], -abs(kv[0] - face)))[0]
                 if high:
                     new_hi[k] = plane
                 else:
                     new_lo[k] = plane
+                moved[k, int(high)] = True
         if new_hi[k] < new_lo[k]:
             new_lo[k], new_hi[k] = lo[k], hi[k]
+            moved[k] = False
+    _refine_edges(new_lo, new_hi, moved, planes, pitch)
     return replace(p, lo_mm=tuple(float(v) for v in new_lo), hi_mm=tuple(float(v) for v in new_hi))
+
+
+def _refine_edges(lo, hi, moved, planes: FacePlanes, pitch: float) -> None:
+    """Place the edges of a panel that has no edge faces (a surface-only quad, or a
+    panel whose edge faces are missing) where its broad faces end.
+
+    The triangles lying in the panel's broad planes, over its footprint, end at the
+    panel's true edges.  An edge moves only when those triangles end within the box's
+    outer voxel layers; triangles running on past the box belong to a coplanar neighbour
+    as well, and then the edge keeps its voxel position.  ``lo``/``hi`` change in place.
+    """
+    t = int(np.argmin(hi - lo))
+    o = [j for j in range(3) if j != t]
+    for sign in (1, -1):
+        c, _, bmin, bmax, area = planes.by[(t, sign)]
+        sel = ((c >= lo[t] - 0.5 * pitch) & (c <= hi[t] + 0.5 * pitch)
+               & np.all(bmax > lo[o], axis=1) & np.all(bmin < hi[o], axis=1))
+        if not sel.any():
+            continue
+        foot = float(np.prod(hi[o] - lo[o]))
+        if float(area[sel].sum()) < 0.5 * foot:
+            continue  # not this panel's own face
+        for j, u in enumerate(o):
+            elo, ehi = float(bmin[sel, j].min()), float(bmax[sel, j].max())
+            if not moved[u, 0] and lo[u] - 0.5 * pitch <= elo <= lo[u] + 1.5 * pitch:
+                lo[u] = elo
+                moved[u, 0] = True
+            if not moved[u, 1] and hi[u] - 1.5 * pitch <= ehi <= hi[u] + 0.5 * pitch:
+                hi[u] = ehi
+                moved[u, 1] = True
 
 
 def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,

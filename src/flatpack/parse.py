@@ -1274,6 +1274,25 @@ def load_builtin(name_or_type: str) -> list[Grammar]:
     return out
 
 
+def rank_results(candidates) -> ParseResult:
+    """The best of several parses, each given with the model size it was parsed at.
+
+    A parse that reaches S beats one that does not; among those that do, the model's
+    proportions against real products of each type decide, then fewer completed parts,
+    then the grammar's name (so the choice never depends on the order tried).  Among
+    failures the one that left fewest primitives unmatched is reported."""
+    from .orient import proportion_distance
+
+    ok = [(r, size) for r, size in candidates if r.ok]
+    if ok:
+        def rank(pair):
+            r, size = pair
+            prop = proportion_distance(size, r.furniture_type) if r.furniture_type else 0.0
+            return (round(prop, 3), len(r.completed), r.grammar)
+        return min(ok, key=rank)[0]
+    return min((r for r, _ in candidates), key=lambda r: (len(r.unmatched), r.grammar))
+
+
 def parse(analysis, furniture_type: str = "auto", grammars: list[Grammar] | None = None,
           max_steps: int = LIMITS.max_parse_steps, time_limit_s: float = 4.0) -> ParseResult:
     """Parse every primitive graph with every candidate grammar; the first that reaches S.
@@ -1284,8 +1303,6 @@ def parse(analysis, furniture_type: str = "auto", grammars: list[Grammar] | None
     ``max_steps`` matching steps per grammar and ``time_limit_s`` seconds in all
     (shared out between the grammars), and fails cleanly at the limit.
     """
-    from .orient import proportion_distance
-
     grammars = grammars if grammars is not None else load_builtin(furniture_type)
     if not grammars:
         raise ParseError(f"no grammar for furniture type {furniture_type!r}")
@@ -1308,14 +1325,6 @@ def parse(analysis, furniture_type: str = "auto", grammars: list[Grammar] | None
                 break
         results.append(best)
     tried = [[r.grammar, r.ok, r.reason] for r in results]
-    ok = [r for r in results if r.ok]
-    if ok:
-        size = analysis.placed.extents_mm
-        def rank(r):
-            prop = proportion_distance(size, r.furniture_type) if r.furniture_type else 0.0
-            return (round(prop, 3), len(r.completed), r.grammar)
-        chosen = min(ok, key=rank)
-    else:
-        chosen = min(results, key=lambda r: (len(r.unmatched), r.grammar))
+    chosen = rank_results([(r, analysis.placed.extents_mm) for r in results])
     chosen.tried = tried
     return chosen

@@ -56,31 +56,58 @@ class Analysis:
 
 def analyse(path: str | os.PathLike, options: AnalysisOptions, timer: Timer | None = None,
             *, structural: bool = True) -> Analysis:
-    from .contacts import contacts
-    from .lex import lex
+    """Load to parse.  With ``--type auto`` every furniture type is tried with the
+    orientation and scale inferred for it (a desk and a cabinet are stood up by different
+    cues); the types that parse are ranked as ``parse.parse`` documents."""
     from .mesh_io import load_mesh
-    from .orient import OrientOptions, orient
-    from .voxelize import voxelize
 
     timer = timer or Timer()
     with timer.stage("load"):
         mesh = load_mesh(path, max_faces=options.max_faces)
+    if options.furniture_type != "auto" or not structural:
+        return _analyse_as(mesh, options, options.furniture_type, timer, structural)
+    from . import catalog
+    from .parse import rank_results
+
+    results = []
+    seen: dict = {}
+    for t in catalog.FURNITURE_TYPES:
+        a = _analyse_as(mesh, options, t, timer, True, seen)
+        results.append(a)
+    best = rank_results([(a.parse, a.placed.extents_mm) for a in results])
+    chosen = next(a for a in results if a.parse is best)
+    best.tried = [x for a in results for x in a.parse.tried]
+    return chosen
+
+
+def _analyse_as(mesh, options, furniture_type, timer, structural, seen=None) -> Analysis:
+    from .contacts import contacts
+    from .lex import lex
+    from .orient import OrientOptions, orient
+    from .voxelize import voxelize
+
     with timer.stage("orient"):
         placed = orient(mesh, OrientOptions(
             up=options.up, front=options.front, units=options.units, scale=options.scale,
             height_mm=options.height_mm, size_mm=options.size_mm,
-            furniture_type=options.furniture_type))
-    with timer.stage("voxelize"):
-        grid = voxelize(placed, resolution=options.resolution, max_voxels=options.max_voxels)
-    with timer.stage("lex"):
-        prims = lex(grid, mesh=placed)
-    with timer.stage("contacts"):
-        graphs = contacts(prims)
+            furniture_type=furniture_type))
+    key = (np.asarray(placed.model_to_kit).round(9).tobytes())
+    if seen is not None and key in seen:
+        grid, prims, graphs = seen[key]
+    else:
+        with timer.stage("voxelize"):
+            grid = voxelize(placed, resolution=options.resolution, max_voxels=options.max_voxels)
+        with timer.stage("lex"):
+            prims = lex(grid, mesh=placed)
+        with timer.stage("contacts"):
+            graphs = contacts(prims)
+        if seen is not None:
+            seen[key] = (grid, prims, graphs)
     result = Analysis(mesh=mesh, placed=placed, grid=grid, primitives=prims, graphs=graphs)
     if structural:
         from . import parse as parse_mod
         with timer.stage("parse"):
-            pr = parse_mod.parse(result, options.furniture_type)
+            pr = parse_mod.parse(result, furniture_type)
         result = Analysis(mesh=mesh, placed=placed, grid=grid, primitives=prims,
                           graphs=graphs, parse=pr)
     return result
