@@ -1,16 +1,8 @@
 import sys
-from pathlib import Path
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
-sys.path.insert(0, str(ROOT / "scripts"))
-from parse_rates import analysis  # noqa: E402
-from flatpack import parse as P  # noqa: E402
+from parse_rates import load_model  # first: it puts src/ on sys.path
+from flatpack import parse as P
 name, ftype = sys.argv[1], sys.argv[2]
-path = ROOT.parent / "shared" / "data" / "meshes" / name
-units = "auto"
-if not path.exists():
-    path, units = ROOT / "examples" / name, "mm"
-a = analysis({"path": str(path), "units": units}, ftype)
+a = load_model(name, ftype)
 gi = int(sys.argv[3]) if len(sys.argv) > 3 else 0
 graph = a.graphs.graphs[gi]
 print("attach small:", P.attachments(graph))

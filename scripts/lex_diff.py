@@ -2,15 +2,11 @@
 HEAD:...`, nothing in the repository changes) and with the working ones:
     .venv/bin/python scripts/lex_diff.py MODEL TYPE"""
 import sys
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
-sys.path.insert(0, str(ROOT / "scripts"))
-import flatpack  # noqa: E402
-from flatpack.pipeline import AnalysisOptions  # noqa: E402
+from parse_rates import ROOT, model_path  # first: it puts src/ on sys.path
+from flatpack.pipeline import AnalysisOptions
 
 
 def load(name):
@@ -35,11 +31,7 @@ def show(prims, graph):
 
 def main():
     name, ftype = sys.argv[1], sys.argv[2]
-    path = ROOT.parent / "shared" / "data" / "meshes" / name
-    units = "auto"
-    if not path.exists():
-        path = ROOT / "examples" / name
-        units = "mm"
+    path, units = model_path(name)
     from flatpack import pipeline
     a = pipeline.analyse(path, AnalysisOptions(furniture_type=ftype, units=units), structural=False)
     old_lex, old_con = load("lex"), load("contacts")

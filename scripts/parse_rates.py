@@ -69,6 +69,21 @@ def analysis(m: dict, ftype: str):
     return a
 
 
+def model_path(name: str) -> tuple[Path, str]:
+    """The file of the model called NAME and its units: ../shared/data/meshes/NAME (units
+    auto) if it exists, else examples/NAME (units mm)."""
+    path = MESHES / name
+    if path.exists():
+        return path, "auto"
+    return ROOT / "examples" / name, "mm"
+
+
+def load_model(name: str, ftype: str):
+    """The (cached) analysis of the model called NAME (see model_path) for type FTYPE."""
+    path, units = model_path(name)
+    return analysis({"path": str(path), "units": units}, ftype)
+
+
 def truth_check(m: dict, res) -> str:
     """For an example: do the parsed roles agree with the truth file?  '' when they do."""
     if m["set"] != "examples" or not res.ok:

@@ -2,22 +2,13 @@
 import cProfile
 import pstats
 import sys
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
-sys.path.insert(0, str(ROOT / "scripts"))
-from parse_rates import analysis  # noqa: E402
-from flatpack import parse as parse_mod  # noqa: E402
-import flatpack.orient  # noqa: E402,F401
+from parse_rates import load_model  # first: it puts src/ on sys.path
+from flatpack import parse as parse_mod
+import flatpack.orient  # noqa: F401
 
 name, ftype = sys.argv[1], sys.argv[2]
-path = ROOT.parent / "shared" / "data" / "meshes" / name
-units = "auto"
-if not path.exists():
-    path = ROOT / "examples" / name
-    units = "mm"
-a = analysis({"path": str(path), "units": units}, ftype)
+a = load_model(name, ftype)
 pr = cProfile.Profile()
 pr.enable()
 res = parse_mod.parse(a, ftype)

@@ -1,21 +1,13 @@
 """Why does a rule not match?  Reduce greedily with the given rules first, then try one
 rule and report, for each of its nodes in matching order, which relation fails.
-  .venv/bin/python scripts/debug_rule.py MODEL TYPE RULE [PRE_RULE ...]"""
+  .venv/bin/python scripts/rule_debug.py MODEL TYPE RULE [PRE_RULE ...]"""
 import sys
-from pathlib import Path
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
-sys.path.insert(0, str(ROOT / "scripts"))
-from parse_rates import analysis  # noqa: E402
-from flatpack import parse as P  # noqa: E402
-from flatpack.parse import State  # noqa: E402
+from parse_rates import load_model  # first: it puts src/ on sys.path
+from flatpack import parse as P
+from flatpack.parse import State
 
 name, ftype, target, pre = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4:]
-path = ROOT.parent / "shared" / "data" / "meshes" / name
-units = "auto"
-if not path.exists():
-    path, units = ROOT / "examples" / name, "mm"
-a = analysis({"path": str(path), "units": units}, ftype)
+a = load_model(name, ftype)
 g = P.load_builtin(ftype)[0]
 graph = a.graphs.graphs[0]
 tr = P.Tracer(g, graph, P.Budget(10**7, 1e18), fallback=True)

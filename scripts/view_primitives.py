@@ -17,11 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
-sys.path.insert(0, str(ROOT / "scripts"))
-
-from flatpack.render import KIND_COLOURS, box_faces  # noqa: E402
+from parse_rates import ROOT, analysis, model_path  # first: it puts src/ on sys.path
+from flatpack.render import KIND_COLOURS, _axes_equal, box_faces
 
 
 def main(argv=None) -> int:
@@ -35,13 +32,11 @@ def main(argv=None) -> int:
     ap.add_argument("--parse", action="store_true")
     ap.add_argument("--no-png", action="store_true")
     args = ap.parse_args(argv)
-    from parse_rates import analysis
     path = Path(args.model)
     if not path.exists():
-        for cand in (ROOT.parent / "shared" / "data" / "meshes" / args.model,
-                     ROOT / "examples" / args.model):
-            if cand.exists():
-                path = cand
+        found, _ = model_path(args.model)
+        if found.exists():
+            path = found
     units = args.units
     if units == "auto" and path.parent.name == "examples":
         units = "mm"
@@ -86,7 +81,7 @@ def main(argv=None) -> int:
     sel = f if len(f) <= 20000 else f[np.linspace(0, len(f) - 1, 20000).astype(int)]
     ax.add_collection3d(Poly3DCollection(v[sel], facecolor="#cccccc", edgecolor="#555555",
                                          linewidths=0.1, alpha=0.6))
-    _equal3(ax, v)
+    _axes_equal(ax, v)
     ax.set_title("mesh")
     ax = fig.add_subplot(2, 3, 2, projection="3d")
     for p in prims.items:
@@ -95,7 +90,7 @@ def main(argv=None) -> int:
                                              edgecolor="k", linewidths=0.3, alpha=0.35))
         c = (lo + hi) / 2
         ax.text(c[0], c[1], c[2], str(p.id), fontsize=7)
-    _equal3(ax, v)
+    _axes_equal(ax, v)
     ax.set_title("primitives")
     for k, (i, j, name) in enumerate([(0, 2, "front x-z"), (1, 2, "side y-z"), (0, 1, "top x-y")]):
         ax = fig.add_subplot(2, 3, 4 + k)
@@ -113,23 +108,14 @@ def main(argv=None) -> int:
     ax = fig.add_subplot(2, 3, 3, projection="3d")
     ax.add_collection3d(Poly3DCollection(v[sel], facecolor="#cccccc", edgecolor="#555555",
                                          linewidths=0.1, alpha=0.6))
-    _equal3(ax, v, azim=-150)
+    _axes_equal(ax, v)
+    ax.view_init(elev=20, azim=-150)
     ax.set_title("mesh from the other side")
     out = Path(args.o) if args.o else ROOT / "scripts" / ".cache" / f"view-{path.stem}.png"
     fig.tight_layout()
     fig.savefig(out, dpi=70)
     print("wrote", out)
     return 0
-
-
-def _equal3(ax, v, azim=-65):
-    c = (v.min(0) + v.max(0)) / 2
-    r = (v.max(0) - v.min(0)).max() / 2 * 1.05
-    ax.set_xlim(c[0] - r, c[0] + r)
-    ax.set_ylim(c[1] - r, c[1] + r)
-    ax.set_zlim(c[2] - r, c[2] + r)
-    ax.set_axis_off()
-    ax.view_init(elev=20, azim=azim)
 
 
 if __name__ == "__main__":
