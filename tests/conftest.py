@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import functools
+import multiprocessing
 import os
 import shutil
 from pathlib import Path
@@ -28,9 +29,7 @@ def needs_shared():
                               reason="../shared/data/meshes is not present")
 
 
-@functools.lru_cache(maxsize=None)
-def kit_for(path: str, furniture_type: str = "auto", units: str = "auto"):
-    """(analysis, kit or None, error or None) for a model, computed once per run."""
+def _kit_for(path: str, furniture_type: str = "auto", units: str = "auto"):
     from flatpack.config import load_config
     from flatpack.errors import FlatpackError
     from flatpack.kit import build_kit
@@ -38,26 +37,38 @@ def kit_for(path: str, furniture_type: str = "auto", units: str = "auto"):
 
     opts = AnalysisOptions(furniture_type=furniture_type, units=units)
     try:
-        analysis, kit = build_kit(path, opts, load_config(), nest_parts=False)
+        analysis = analyse(path, opts)
+    except FlatpackError as exc:
+        return None, None, exc
+    try:
+        _, kit = build_kit(path, opts, load_config(), nest_parts=False, analysis=analysis)
         return analysis, kit, None
     except FlatpackError as exc:
-        try:
-            analysis = analyse(path, opts)
-        except FlatpackError:
-            analysis = None
         return analysis, None, exc
+
+
+@functools.lru_cache(maxsize=None)
+def kit_for(path: str, furniture_type: str = "auto", units: str = "auto"):
+    """(analysis, kit or None, error or None) for a model, computed once per run."""
+    return _kit_for(path, furniture_type, units)
+
+
+def _row_kit(row: dict):
+    return row["file"], (row, *_kit_for(str(SHARED / row["file"]), row["type"]))
 
 
 @pytest.fixture(scope="session")
 def dataset_kits():
-    """Every shared model through the analysis and the kit stages, once."""
+    """Every shared model through the analysis and the kit stages, once, on every core."""
     rows = manifest()
     if not rows:
         pytest.skip("../shared/data/meshes is not present")
-    out = {}
-    for r in rows:
-        out[r["file"]] = (r, *kit_for(str(SHARED / r["file"]), r["type"]))
-    return out
+    workers = max(1, min(len(rows), len(os.sched_getaffinity(0))))
+    if workers == 1:
+        return dict(map(_row_kit, rows))
+    ctx = multiprocessing.get_context("spawn")  # no fork of a process holding OCP state
+    with ctx.Pool(workers, maxtasksperchild=8) as pool:
+        return dict(pool.imap_unordered(_row_kit, rows, chunksize=1))
 
 
 @pytest.fixture(scope="session")

@@ -402,10 +402,13 @@ def joints_from_parse(drafts: list[Draft], analysis, tol: float) -> list[Joint]:
             a, b, c = b, a, c2
             source += " (reversed by the geometry)"
         out.append(Joint(a.key, b.key, c[0], c[1], source))
-    # two parts that only meet inside a third (two aprons grown into the same leg)
-    # do not touch
+    out = _nearest_ends(out, drafts, tol)
+    # two parts that only meet inside a third (two aprons grown into the same leg) do
+    # not touch; a third that itself butts into one of them (the other stretcher at a
+    # leg, grown into the leg as well) is not what they meet inside
+    butting = {(j.a, j.b) for j in out}
     out = [j for j in out if not _meet_inside_another(by_key(drafts, j.a), by_key(drafts, j.b),
-                                                      drafts, tol)]
+                                                      drafts, tol, butting)]
     # completed parts join what their mirror source joins, mirrored
     for d in drafts:
         if not d.completed:
@@ -419,21 +422,121 @@ def joints_from_parse(drafts: list[Draft], analysis, tol: float) -> list[Joint]:
     return out
 
 
+def _nearest_ends(joints: list[Joint], drafts: list[Draft], tol: float) -> list[Joint]:
+    """One end of a part butts the nearest parts it meets there: a spindle under an apron
+    under the top ends at the apron, not at both (which would squeeze the apron flat)."""
+    def face(j):
+        b = by_key(drafts, j.b)
+        return float(b.lo[j.axis]) if j.side < 0 else float(b.hi[j.axis])
+
+    ends: dict = {}
+    for j in joints:
+        ends.setdefault((j.a, j.axis, j.side), []).append(j)
+    keep = []
+    for (_, _, side), js in ends.items():
+        near = min(face(j) * -side for j in js)  # below a part: the lowest face above
+        keep += [j for j in js if face(j) * -side <= near + tol]
+    return [j for j in joints if j in keep]
+
+
 def by_key(drafts: list[Draft], key: str) -> Draft:
     return next(d for d in drafts if d.key == key)
 
 
-def _meet_inside_another(a: Draft, b: Draft, drafts: list[Draft], tol: float) -> bool:
+def _meet_inside_another(a: Draft, b: Draft, drafts: list[Draft], tol: float,
+                         butting: set = frozenset()) -> bool:
     lo = np.maximum(a.lo, b.lo) - tol
     hi = np.minimum(a.hi, b.hi) + tol
     vol = float(np.prod(np.maximum(hi - lo, 1e-9)))
     for c in drafts:
-        if c is a or c is b:
+        if c is a or c is b or (c.key, a.key) in butting or (c.key, b.key) in butting:
             continue
         inside = np.prod(np.clip(np.minimum(hi, c.hi + tol) - np.maximum(lo, c.lo - tol), 0, None))
         if inside >= 0.8 * vol:
             return True
     return False
+
+
+CARRIERS = ("leg", "column", "side", "spindle", "hutch-side")  # parts that carry what is above
+
+
+def close_support_gaps(drafts: list[Draft], joints: list[Joint], pitch: float,
+                       diags: list) -> None:
+    """A leg (column, side...) that stops just short of the part above it carries that
+    part: the gap, a voxel or two, is the model's resolution or its modeller's, not
+    a design.  The support is lengthened to meet the part and joined to it."""
+    joined_above = {j.a for j in joints if j.axis == 2 and j.side < 0}
+    joined_above |= {j.b for j in joints if j.axis == 2 and j.side > 0}
+    for d in drafts:
+        if d.name not in CARRIERS or d.key in joined_above:
+            continue
+        cross = float(np.prod(d.size[:2]))
+        best = None
+        for e in drafts:
+            if e is d:
+                continue
+            gap = float(e.lo[2] - d.hi[2])
+            if not (-0.1 < gap <= 2.0 * pitch):
+                continue
+            ov = np.clip(np.minimum(d.hi[:2], e.hi[:2]) - np.maximum(d.lo[:2], e.lo[:2]), 0, None)
+            if float(np.prod(ov)) >= 0.5 * cross and (best is None or gap < best[0]):
+                best = (gap, e)
+        if best is None:
+            continue
+        gap, e = best
+        d.hi[2] = e.lo[2]
+        joints.append(Joint(d.key, e.key, 2, -1, "support closed onto the part it carries"))
+        if gap > 0.5:
+            _diag(diags, "I125", f"{d.key} ({d.name}) lengthened {gap:.0f} mm to carry "
+                                 f"{e.key} ({e.name}), which it stopped short of", (d.key, e.key))
+
+
+UNGLUED = ("door", "drawer", "handle", "wheel", "slide", "drawer-side", "drawer-back",
+           "drawer-bottom")  # hinged, sliding or screwed on: never doweled to a neighbour
+
+
+def _contact_area(a: Draft, b: Draft, axis: int, tol: float) -> float:
+    o = [k for k in range(3) if k != axis]
+    ov = np.minimum(a.hi[o], b.hi[o]) - np.maximum(a.lo[o], b.lo[o])
+    return float(np.prod(np.clip(ov, 0, None))) if _touch(a, b, tol) else 0.0
+
+
+def join_islands(drafts: list[Draft], joints: list[Joint], tol: float, diags: list) -> None:
+    """Parts the derivation left unjoined to the rest of the piece (a trim glued under a
+    rail, a block between two posts) are joined where they touch it face to face, the
+    largest contact first, until every part hangs together or no touching pair is left.
+    """
+    comp = {d.key: d.key for d in drafts}
+
+    def find(k):
+        while comp[k] != k:
+            comp[k] = comp[comp[k]]
+            k = comp[k]
+        return k
+
+    for j in joints:
+        comp[find(j.a)] = find(j.b)
+    while True:
+        best = None
+        for i, a in enumerate(drafts):
+            for b in drafts[i + 1:]:
+                if find(a.key) == find(b.key) or a.name in UNGLUED or b.name in UNGLUED:
+                    continue
+                for x, y in ((a, b), (b, a)):
+                    c = contact_axis(x, y, tol)
+                    if c is None:
+                        continue
+                    area = _contact_area(x, y, c[0], tol)
+                    smaller = min(float(np.prod(np.delete(d.size, c[0]))) for d in (x, y))
+                    if area >= max(100.0, 0.1 * smaller) and (best is None or area > best[0]):
+                        best = (area, x, y, c)
+        if best is None:
+            break
+        _, x, y, (axis, side) = best
+        joints.append(Joint(x.key, y.key, axis, side, "touching, joined to hold the piece together"))
+        comp[find(x.key)] = find(y.key)
+        _diag(diags, "I126", f"{x.key} ({x.name}) joined to {y.key} ({y.name}), which it touches: "
+                             "the derivation left it apart from the rest", (x.key, y.key))
 
 
 def raise_onto_bought_supports(drafts: list[Draft], tol: float, diags: list) -> None:
@@ -588,6 +691,13 @@ def remove_overlaps(drafts: list[Draft], joints: list[Joint], diags: list,
                         side = 1 if a.centre[k] > b.centre[k] else -1
                     else:
                         k, side = j.axis, j.side
+                    left = (a.hi[k] - b.hi[k]) if side > 0 else (b.lo[k] - a.lo[k])
+                    if left < 1.0:
+                        # the cut would leave nothing of a (a rail lying along a leg, not
+                        # butting it): cut where the least of a is lost instead
+                        k, side, left = max(_trims(a, b), key=lambda t: t[2] / max(a.size[t[0]], 1e-9))
+                        if left < 1.0:
+                            continue  # a lies inside b: nothing to keep; verify reports it
                     if side > 0:
                         a.lo[k] = b.hi[k]
                     else:
@@ -595,6 +705,12 @@ def remove_overlaps(drafts: list[Draft], joints: list[Joint], diags: list,
                     changed = True
         if not changed:
             break
+
+
+def _trims(a: Draft, b: Draft) -> list[tuple[int, int, float]]:
+    """The cuts that take b's box out of a: (axis, side of b that a keeps, length kept)."""
+    return [(k, side, float(a.hi[k] - b.hi[k]) if side > 0 else float(b.lo[k] - a.lo[k]))
+            for k in range(3) for side in (1, -1)]
 
 
 # ---------------------------------------------------------------- generated parts
@@ -818,11 +934,13 @@ def infer(analysis, config: Config, material: str | None = None) -> SizedKit:
     assign_materials(drafts, config, object_type, diags, material)
     tol = 1.5 * pitch
     joints = joints_from_parse(drafts, analysis, tol)
+    close_support_gaps(drafts, joints, pitch, diags)
     raise_onto_bought_supports(drafts, tol, diags)
     fit(drafts, joints, pitch, diags, exact=_exactness(analysis))
     remove_overlaps(drafts, joints, diags)
     add_drawer_boxes(drafts, config, joints, diags)
     split_oversize(drafts, joints, config, tol, diags)
+    join_islands(drafts, joints, tol, diags)
     _qualify(drafts)
     verify(drafts, config, object_type, diags)
     steps = _steps(parse, drafts)

@@ -9,20 +9,24 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from .errors import ParseError
+from .errors import FabricationError, ParseError
 
 log = logging.getLogger(__name__)
 
 
 def build_kit(model: str, options, config, *, material=None, timer=None, nest_opts=None,
-              nest_parts: bool = True):
-    """Analysis, expert rules, joinery and nesting: the Kit in memory (no files)."""
+              nest_parts: bool = True, analysis=None):
+    """Analysis, expert rules, joinery and nesting: the Kit in memory (no files).
+
+    ``analysis``: the model's analysis when the caller already has it (it is not redone).
+    """
     from .infer import infer
     from .joints import join
     from .pipeline import Timer, analyse, source_block
 
     timer = timer or Timer()
-    analysis = analyse(model, options, timer)
+    if analysis is None:
+        analysis = analyse(model, options, timer)
     parse = analysis.parse
     if not parse.ok:
         from .unsupported import recognise
@@ -39,6 +43,12 @@ def build_kit(model: str, options, config, *, material=None, timer=None, nest_op
         sized = infer(analysis, config, material)
     with timer.stage("joints"):
         kit = join(sized, config, name=Path(model).stem, source=source_block(analysis.placed))
+    from .verify import check, problems
+    report = check(kit)
+    if not report["ok"]:
+        raise FabricationError("the parts found would not go together as a kit: "
+                               + problems(report), stage="joints",
+                               details=f"grammar {parse.grammar}: {parse.summary()}")
     if nest_parts:
         from .nest import nest
         with timer.stage("nest"):

@@ -1241,8 +1241,13 @@ def parse_graph(grammar: Grammar, graph: PrimitiveGraph, budget: Budget) -> Pars
         prims = graph.primitives
         desc = ", ".join(_describe(prims, p) for p in left[:6]) + (" ..." if len(left) > 6 else "")
         if not reason or (stuck and left):
-            reason = (f"{len(left)} primitive(s) left unmatched: {desc}" if left
-                      else "the parts do not fit together as any rule says")
+            if left:
+                reason = f"{len(left)} primitive(s) left unmatched: {desc}"
+            else:
+                groups = sorted((sorted(n.prims), n.sym) for n in best.values() if n.prims)
+                reason = (f"no rule combines the {len(groups)} groups found: "
+                          + "; ".join(f"{sym} ({', '.join(f'P{p}' for p in ps[:4])}"
+                                      f"{' ...' if len(ps) > 4 else ''})" for ps, sym in groups[:5]))
         res = ParseResult(ok=False, grammar=grammar.name, grammar_sha256=grammar.sha256,
                           furniture_type=grammar.furniture_type, reason=reason,
                           unmatched=left, variant=graph.variant, graph=graph)

@@ -3,6 +3,7 @@
 * no two parts interpenetrate by more than 0.1 mm;
 * every connector joins parts that touch (gap at most 0.1 mm);
 * the parts form one assembly through connectors;
+* no part is thinner than 1 mm in any direction;
 * every hole lies inside its part, a blind hole stops 2 mm short of the opposite
   face, and a pin's holes are coaxial across the parts it joins.
 
@@ -67,6 +68,7 @@ def check(kit: Kit, limit_mm: float = TOL.joint_mm) -> dict:
         seen.add(n)
         stack.extend(adj[n] - seen)
     islands = sorted(set(ids) - seen)
+    degenerate = [p.id for p in kit.parts if min(p.size_mm) < 1.0]
     outside, shallow, wall = [], [], []
     holes = 0
     for p in kit.parts:
@@ -126,6 +128,28 @@ def check(kit: Kit, limit_mm: float = TOL.joint_mm) -> dict:
         "interpenetrating_pairs": overlaps, "worst_overlap_mm": round(worst_overlap, 3),
         "loose_connectors": loose, "worst_connector_gap_mm": round(worst_gap, 3),
         "islands": islands, "holes_outside": outside, "blind_too_deep": wall,
-        "not_coaxial": not_coaxial,
-        "ok": not (overlaps or loose or islands or outside or wall or not_coaxial),
+        "not_coaxial": not_coaxial, "degenerate_parts": degenerate,
+        "ok": not (overlaps or loose or islands or outside or wall or not_coaxial or degenerate),
     }
+
+
+PROBLEMS = {  # report key: what it means to the person assembling the kit
+    "interpenetrating_pairs": "parts that run into each other",
+    "loose_connectors": "connectors between parts that do not touch",
+    "islands": "parts joined to nothing",
+    "holes_outside": "holes outside their part",
+    "blind_too_deep": "blind holes too deep",
+    "not_coaxial": "pin holes that do not line up",
+    "degenerate_parts": "parts of no thickness",
+}
+
+
+def problems(report: dict) -> str:
+    """One line naming what makes a kit unbuildable ('' when it is buildable)."""
+    out = []
+    for key, what in PROBLEMS.items():
+        items = report.get(key) or []
+        if items:
+            first = [str(x[0] if isinstance(x, tuple) else x) for x in items[:4]]
+            out.append(f"{len(items)} {what} ({', '.join(first)}{' ...' if len(items) > 4 else ''})")
+    return "; ".join(out)
