@@ -986,4 +986,26 @@ def _steps(parse, drafts: list[Draft]) -> list[list[str]]:
     extra = [d.key for d in drafts if d.key not in placed]
     if extra:
         steps.append(extra)
-    return steps
+    by = {d.key: d for d in drafts}
+    return [sub for s in steps for sub in _split_fronts(s, by)]
+
+
+def _split_fronts(step: list[str], by: dict) -> list[list[str]]:
+    """A step that fits slides, drawers and doors at once is three kinds of work: the
+    slides go into the carcass first, each drawer is built (box and front) and slid in
+    on its own, the doors are hung last.  Other parts of the step stay in front."""
+    rest, slides, doors, drawers = [], [], [], {}
+    for k in step:
+        d = by[k]
+        if d.name == "slide":
+            slides.append(k)
+        elif d.name == "drawer":
+            drawers.setdefault(k, []).insert(0, k)
+        elif d.parent and by.get(d.parent) is not None and by[d.parent].name == "drawer":
+            drawers.setdefault(d.parent, []).append(k)
+        elif d.name == "door":
+            doors.append(k)
+        else:
+            rest.append(k)
+    groups = [g for g in [rest, slides, *drawers.values(), doors] if g]
+    return groups if len(groups) > 1 else [step]

@@ -570,11 +570,10 @@ def _steps(sized: SizedKit, j: Joiner, pid: dict, labels: dict) -> list[Step]:
         here = placed | new
         cids = [cid for cid, ps in conn_parts if cid not in used and ps <= here and ps & new]
         used.update(cids)
-        names = []
+        names: dict = {}
         for k in keys:
             nm = j.parts[k].name
-            if nm not in names:
-                names.append(nm)
+            names[nm] = names.get(nm, 0) + 1
         title = _title(names, n == 1)
         direction = _direction([j.parts[k] for k in keys], j.centre)
         out.append(Step(n=n, title=title, parts=tuple(pid[k] for k in keys),
@@ -588,13 +587,32 @@ def _steps(sized: SizedKit, j: Joiner, pid: dict, labels: dict) -> list[Step]:
     return out
 
 
-def _title(names: list[str], first: bool) -> str:
-    words = ", ".join(n.replace("-", " ") for n in names)
+def _plural(word: str) -> str:
+    if word.endswith("f"):
+        return word[:-1] + "ves"  # shelf
+    return word + ("es" if word.endswith(("s", "x", "ch", "sh")) else "s")
+
+
+def _title(names: dict, first: bool) -> str:
+    """'Add the doors', 'Assemble the bottom, sides, top': part names in the step's
+    order, plural where the step has more than one."""
+    words = ", ".join((_plural(n) if count > 1 else n).replace("-", " ")
+                      for n, count in names.items())
     return f"Assemble the {words}" if first else f"Add the {words}"
 
 
+FROM_FRONT = ("door", "drawer", "handle", "slide")  # fitted from the front of the piece
+
+
 def _direction(ds: list[Draft], centre) -> tuple[float, float, float]:
-    """How the step's parts go in: towards the piece from where they sit."""
+    """How the step's parts go in: doors, drawers, slides and handles from the front
+    (the kit's -y side), a back from behind, anything else towards the piece from
+    where it sits."""
+    names = {d.name for d in ds}
+    if names & set(FROM_FRONT):
+        return (0.0, 1.0, 0.0)
+    if names == {"back"}:
+        return (0.0, -1.0, 0.0)
     c = np.mean([d.centre for d in ds], axis=0)
     v = centre - c
     k = int(np.argmax(np.abs(v)))

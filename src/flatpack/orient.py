@@ -452,7 +452,9 @@ def _scale(mesh, options, ext_kit, notes):
         if type_hint == "table":
             size = np.array([max(size[0], size[1]), min(size[0], size[1]), size[2]])
         in_range = bool(np.all(size >= lo) and np.all(size <= hi))
-        if in_range and abs(math.log(mm / s)) < math.log(1.15):
+        # a size that reads as real furniture in a whole unit beats the proportion fit,
+        # whose products of one shape vary in size by a third either way
+        if in_range and abs(math.log(mm / s)) < math.log(1.3):
             notes.append(f"the size fits real {type_hint}s when read as {unit}")
             return mm, "inferred", "none", [f"read as {unit}"] + ev[:3], type_hint
     return s, "inferred", "none", [f"scale from {len(ev)} nearest products"] + ev, type_hint
