@@ -285,8 +285,9 @@ def _clip_area(poly: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
             pts = out
             if len(pts) < 3:
                 return 0.0
-    q = np.array(pts)
-    return 0.5 * abs(float(np.dot(q[:, 0], np.roll(q[:, 1], -1)) - np.dot(q[:, 1], np.roll(q[:, 0], -1))))
+    n = len(pts)
+    return 0.5 * abs(sum(pts[i][0] * pts[(i + 1) % n][1] - pts[i][1] * pts[(i + 1) % n][0]
+                         for i in range(n)))
 
 
 class FacePlanes:
@@ -310,10 +311,12 @@ class FacePlanes:
     def area_by_plane(self, k, sign, face, window, lo2, hi2) -> dict:
         c, t2, bmin, bmax, area = self.by[(k, sign)]
         sel = (np.abs(c - face) <= window) & np.all(bmax > lo2, axis=1) & np.all(bmin < hi2, axis=1)
-        idx = np.flatnonzero(sel)
+        idx = np.flatnonzero(sel)[:2000]
+        # a triangle wholly inside the rectangle needs no clipping
+        whole = np.all(bmin[idx] >= lo2, axis=1) & np.all(bmax[idx] <= hi2, axis=1)
         out: dict = {}
-        for i in idx[:2000]:
-            a = _clip_area(t2[i], lo2, hi2) if area[i] > 1.0 else area[i]
+        for i, w in zip(idx, whole):
+            a = _clip_area(t2[i], lo2, hi2) if area[i] > 1.0 and not w else area[i]
             if a > 0:
                 key = round(float(c[i]) * 4) / 4
                 out[key] = out.get(key, 0.0) + a
@@ -421,14 +424,21 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
             cross = float(np.prod([hi[k] - lo[k] for k in w]))
             if cross <= 0:
                 continue
-            inside = np.all((pts >= lo - 0.3 * pitch) & (pts <= hi + 0.3 * pitch), axis=1)
+            idx = np.flatnonzero(np.all((pts >= lo - 0.3 * pitch) & (pts <= hi + 0.3 * pitch),
+                                        axis=1))
+            sub = pts[idx]
             for olo, ohi in others:  # faces of another part (grown into this box) are not seams
-                inside &= ~np.all((pts >= olo - slack) & (pts <= ohi + slack), axis=1)
-            if not inside.any():
+                if len(sub) == 0:
+                    break
+                if np.any(olo - slack > hi + 0.3 * pitch) or np.any(ohi + slack < lo - 0.3 * pitch):
+                    continue  # a part that does not reach this box
+                keep = ~np.all((sub >= olo - slack) & (sub <= ohi + slack), axis=1)
+                idx, sub = idx[keep], sub[keep]
+            if len(idx) == 0:
                 continue
-            pos = pts[inside, u]
+            pos = sub[:, u]
             bins = np.round((pos - lo[u]) / (0.5 * pitch)).astype(int)
-            sums = np.bincount(bins - bins.min(), weights=wts[inside])
+            sums = np.bincount(bins - bins.min(), weights=wts[idx])
             for off in np.argsort(-sums):
                 x = lo[u] + (off + bins.min()) * 0.5 * pitch
                 if sums[off] < share * cross:
