@@ -1,0 +1,108 @@
+"""The rules that make a loose model's parts meet (docs/expert-rules.md, 'Making the parts
+meet'), each on the smallest arrangement that needs it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flatpack.infer import (Draft, Joint, _split_fronts, close_support_gaps, join_islands,
+                            joints_from_parse, remove_overlaps)
+
+
+def box(key, name, lo, hi, **kw):
+    return Draft(key=key, name=name, role=name, lo=np.array(lo, float), hi=np.array(hi, float), **kw)
+
+
+def test_a_leg_short_of_the_top_is_lengthened_and_joined():
+    top = box("p1", "tabletop", (-500, -300, 706), (500, 300, 730))
+    leg = box("p2", "leg", (-480, -280, 0), (-440, -240, 700))
+    far = box("p3", "leg", (440, 240, 0), (480, 280, 650))  # 56 mm short: a design, not a gap
+    joints, diags = [], []
+    close_support_gaps([top, leg, far], joints, pitch=5.0, diags=diags)
+    assert leg.hi[2] == 706 and far.hi[2] == 650
+    assert [(j.a, j.b, j.axis, j.side) for j in joints] == [("p2", "p1", 2, -1)]
+    assert [d["code"] for d in diags] == ["I125"]
+
+
+class _Parse:
+    def __init__(self, joints):
+        self.joints = joints
+
+
+class _Analysis:
+    def __init__(self, joints):
+        self.parse = _Parse(joints)
+
+
+def test_an_end_butts_only_the_nearest_part():
+    top = box("p1", "tabletop", (-300, -300, 572), (300, 300, 590), primitives=(1,))
+    apron = box("p2", "apron", (-300, -300, 541), (-282, 300, 572), primitives=(2,))
+    # drawn up through the apron to the top, as downloaded models have it
+    spindle = box("p3", "spindle", (-298, -20, 150), (-284, 0, 572), primitives=(3,))
+    drafts = [top, apron, spindle]
+    joints = joints_from_parse(drafts, _Analysis([[3, 2, "g"], [3, 1, "default"], [2, 1, "g"]]),
+                               tol=5.0)
+    ends = {(j.a, j.b) for j in joints}
+    assert ("p3", "p2") in ends and ("p3", "p1") not in ends and ("p2", "p1") in ends
+
+
+def test_stretchers_at_a_corner_leg_keep_their_joints_to_the_leg():
+    leg = box("p1", "leg", (-395, -330, 0), (-365, -300, 486), primitives=(1,))
+    along_x = box("p2", "stretcher", (-388, -321, 440), (397, -306, 455), primitives=(2,))
+    along_y = box("p3", "stretcher", (-388, -321, 440), (-373, 308, 455), primitives=(3,))
+    joints = joints_from_parse([leg, along_x, along_y],
+                               _Analysis([[2, 1, "g"], [3, 1, "g"], [2, 3, "default"]]), tol=8.9)
+    pairs = {(j.a, j.b) for j in joints}
+    assert {("p2", "p1"), ("p3", "p1")} <= pairs  # both butt the leg
+    assert ("p2", "p3") not in pairs  # they only meet inside it
+
+
+def test_a_rail_along_a_leg_is_not_cut_to_nothing():
+    leg = box("p1", "leg", (-395, -330, 0), (-365, -300, 486))
+    rail = box("p2", "stretcher", (-392, -318, 440), (-377, 312, 455))
+    # the derivation says the rail butts the leg across its thickness (x): that cut
+    # would leave nothing; cutting its end (y) keeps the rail
+    remove_overlaps([leg, rail], [Joint("p2", "p1", 0, 1, "g")], [])
+    assert min(rail.size) >= 15 - 1e-9
+    assert rail.lo[1] == -300
+
+
+def test_a_part_left_apart_is_joined_to_what_it_touches():
+    side = box("p1", "side", (0, 0, 0), (18, 400, 700))
+    trim = box("p2", "trim", (18, 0, 650), (40, 400, 700))
+    door = box("p3", "door", (-2, -20, 0), (400, 0, 700))
+    joints, diags = [], []
+    join_islands([side, trim, door], joints, tol=5.0, diags=diags)
+    assert [(j.a, j.b) for j in joints] == [("p2", "p1")] or [(j.a, j.b) for j in joints] == [("p1", "p2")]
+    assert all("door" not in (j.a, j.b) for j in joints)
+
+
+def test_slides_each_drawer_and_the_doors_are_steps_of_their_own():
+    parts = [box("p1", "shelf", (0, 0, 0), (1, 1, 1)),
+             box("p2", "door", (0, 0, 0), (1, 1, 1)),
+             box("p3", "drawer", (0, 0, 0), (1, 1, 1)),
+             box("g1", "drawer-side", (0, 0, 0), (1, 1, 1), parent="p3"),
+             box("g2", "slide", (0, 0, 0), (1, 1, 1), parent="p3"),
+             box("p4", "drawer", (0, 0, 0), (1, 1, 1)),
+             box("g3", "drawer-back", (0, 0, 0), (1, 1, 1), parent="p4")]
+    by = {d.key: d for d in parts}
+    steps = _split_fronts([d.key for d in parts], by)
+    assert steps == [["p1"], ["g2"], ["p3", "g1"], ["p4", "g3"], ["p2"]]
+    assert _split_fronts(["p1"], by) == [["p1"]]
+
+
+def test_verify_names_what_would_not_go_together():
+    from dataclasses import replace
+
+    from flatpack.samplekit import sample_kit
+    from flatpack.verify import check, problems
+    kit = sample_kit()
+    before = check(kit)
+    assert before["degenerate_parts"] == [] and kit.parts[0].id not in before["islands"]
+    flat = replace(kit.parts[0], size_mm=(kit.parts[0].size_mm[0], kit.parts[0].size_mm[1], 0.0))
+    alone = replace(kit, parts=(flat,) + kit.parts[1:],
+                    connectors=tuple(c for c in kit.connectors if kit.parts[0].id not in c.parts))
+    r = check(alone)
+    assert not r["ok"] and r["degenerate_parts"] == [flat.id] and flat.id in r["islands"]
+    line = problems(r)
+    assert "parts of no thickness" in line and "joined to nothing" in line and flat.id in line
