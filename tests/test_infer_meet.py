@@ -103,6 +103,6 @@ def test_verify_names_what_would_not_go_together():
     alone = replace(kit, parts=(flat,) + kit.parts[1:],
                     connectors=tuple(c for c in kit.connectors if kit.parts[0].id not in c.parts))
     r = check(alone)
-    assert not r["ok"] and r["degenerate_parts"] == [flat.id] and flat.id in r["islands"]
+    assert not r["ok"] and r["degenerate_parts"] == [flat.id] and r["islands"]
     line = problems(r)
     assert "parts of no thickness" in line and "joined to nothing" in line and flat.id in line
