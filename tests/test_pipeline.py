@@ -145,3 +145,21 @@ def test_model_to_kit_lays_the_kit_over_the_mesh():
     mapped = v @ m[:3, :3].T + m[:3, 3]
     assert np.allclose(mapped, a.placed.vertices_mm)
     assert abs(mapped[:, 2].min()) < 1e-6 and abs(mapped[:, 0].min() + mapped[:, 0].max()) < 1e-6
+
+
+def test_the_boards_of_a_lipped_top_become_one_panel_and_shelves_stay_apart():
+    from flatpack.lex import join_top_boards
+    from flatpack.records import Primitive
+
+    def h(pid, lo, hi):
+        return Primitive(id=pid, kind="h", lo=lo, hi=hi, voxels=int(np.prod(np.subtract(hi, lo))))
+    board = h(1, (5, 3, 50), (95, 57, 53))
+    ends = [h(2, (0, 3, 50), (5, 57, 53)), h(3, (95, 3, 50), (100, 57, 53))]
+    lips = [h(4, (0, 0, 50), (100, 3, 53)), h(5, (0, 57, 50), (100, 60, 53))]
+    shelves = [h(6, (5, 3, 20), (50, 57, 23)), h(7, (50, 3, 20), (95, 57, 23))]  # below the top
+    out, joins = join_top_boards([board, *ends, *lips, *shelves])
+    assert joins == 4
+    tops = [p for p in out if p.lo[2] == 50]
+    assert len(tops) == 1 and tops[0].lo == (0, 0, 50) and tops[0].hi == (100, 60, 53)
+    assert tops[0].voxels == 100 * 60 * 3
+    assert sorted(p.id for p in out if p.lo[2] == 20) == [6, 7]

@@ -220,6 +220,7 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
         items.append(_make_primitive(pid, blo, bhi, val, n_box, grid, dims))
     if samples is not None:
         items = split_at_seams(items, grid, samples, planes=planes)
+    items, n_joined = join_top_boards(items)
     items, handles, absorbed, noise = _leftovers(filled, items)
     items += [_make_handle(len(items) + 1 + j, h, grid) for j, h in enumerate(handles)]
     items = [replace(p, id=i) for i, p in enumerate(items, start=1)]
@@ -227,12 +228,61 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
         items = [refine_box(p, grid, planes) for p in items]
     handle_vox = sum(h[2] for h in handles)
     notes = []
+    if n_joined:
+        notes.append(f"{n_joined} boards of the top joined into one panel")
     if absorbed:
         notes.append(f"{absorbed} left-over voxels joined the primitive they sit on")
     if noise:
         notes.append(f"{noise} left-over voxels belong to no part and were dropped")
     return Primitives(grid=grid, items=tuple(items), handle_voxels=handle_vox,
                       filled_voxels=total, notes=tuple(notes))
+
+
+def join_top_boards(items: list) -> tuple[list, int]:
+    """The top of a piece modelled as several boards (a framed or lipped table top, breadboard
+    ends, a top of tiles) is one panel: horizontal panels at the very top of the piece, of
+    one thickness, lying edge to edge along a common side are joined, until no two are.
+    Panels lower down (shelves, a bottom) are left as they are.  Returns (items, joins)."""
+    if not items:
+        return items, 0
+    top = max(p.hi[2] for p in items)
+
+    def joinable(a, b):
+        if a.kind != "h" or b.kind != "h" or a.shape != "box" or b.shape != "box":
+            return None
+        if a.hi[2] < top - 1 or b.hi[2] < top - 1 or abs(a.lo[2] - b.lo[2]) > 1 \
+                or abs(a.hi[2] - b.hi[2]) > 1:
+            return None
+        for u, w in ((0, 1), (1, 0)):
+            if abs(a.lo[w] - b.lo[w]) > 1 or abs(a.hi[w] - b.hi[w]) > 1:
+                continue
+            if abs(a.hi[u] - b.lo[u]) <= 1 or abs(b.hi[u] - a.lo[u]) <= 1:
+                return u
+        return None
+
+    out = list(items)
+    joins = 0
+    changed = True
+    while changed:
+        changed = False
+        for i in range(len(out)):
+            for k in range(i + 1, len(out)):
+                if joinable(out[i], out[k]) is None:
+                    continue
+                a, b = out[i], out[k]
+                lo = tuple(min(x, y) for x, y in zip(a.lo, b.lo))
+                hi = tuple(max(x, y) for x, y in zip(a.hi, b.hi))
+                vox = a.voxels + b.voxels
+                vol = float(np.prod(np.subtract(hi, lo)))
+                out[i] = replace(a, lo=lo, hi=hi, voxels=vox, fill=round(vox / max(vol, 1.0), 4),
+                                 surface_only=a.surface_only and b.surface_only)
+                del out[k]
+                joins += 1
+                changed = True
+                break
+            if changed:
+                break
+    return out, joins
 
 
 def _seam_points(mesh, pitch: float):
