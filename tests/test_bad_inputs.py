@@ -590,6 +590,24 @@ def _runs(request, tmp_path_factory):
     futures["__root__"] = root
     yield futures
     pool.shutdown(wait=True, cancel_futures=True)
+    _write_catalogue(futures)
+
+
+def _write_catalogue(futures) -> None:
+    """reports/bad-inputs.md: every case that ran, its exit code and the line it printed
+    (the record the robustness issue asks for; reports/ is not committed)."""
+    rows = []
+    for cid, fut in futures.items():
+        if cid == "__root__" or not fut.done() or fut.cancelled() or fut.exception():
+            continue
+        q = fut.result()["-q"]
+        rows.append(f"| {cid} | {q.code} | {q.first.replace('|', '/')[:160]} |")
+    if rows:
+        out = REPO / "reports"
+        out.mkdir(exist_ok=True)
+        (out / "bad-inputs.md").write_text(
+            "| case | exit | first line printed |\n| --- | --- | --- |\n" + "\n".join(sorted(rows))
+            + "\n", encoding="utf-8")
 
 
 def _runs_root(runs) -> Path:

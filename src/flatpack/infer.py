@@ -367,7 +367,7 @@ def _touch(a: Draft, b: Draft, tol: float) -> bool:
     return bool(np.all(a.lo <= b.hi + tol) and np.all(b.lo <= a.hi + tol))
 
 
-def contact_axis(a: Draft, b: Draft, tol: float) -> tuple[int, int] | None:
+def contact_axis(a: Draft, b: Draft, tol: float, skip: int = -1) -> tuple[int, int] | None:
     """Where a ends at b: (axis, side of b on which a's body lies), or None.
 
     Among the axes along which a ends inside b's range, the one the two boxes overlap
@@ -376,6 +376,8 @@ def contact_axis(a: Draft, b: Draft, tol: float) -> tuple[int, int] | None:
     """
     best = None
     for k in range(3):
+        if k == skip:
+            continue
         starts_in = (b.lo[k] - tol <= a.lo[k] <= b.hi[k] + tol) and a.hi[k] > b.hi[k] + tol
         ends_in = (b.lo[k] - tol <= a.hi[k] <= b.hi[k] + tol) and a.lo[k] < b.lo[k] - tol
         overlap = max(0.0, float(min(a.hi[k], b.hi[k]) - max(a.lo[k], b.lo[k])))
@@ -654,6 +656,33 @@ def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list,
     if important:
         _diag(diags, "W210", f"{len(important)} fitting constraint(s) contradicted others and "
                              f"were left out: {'; '.join(important[:4])}")
+
+
+def fit_without_collapse(drafts: list[Draft], joints: list[Joint], pitch: float, tol: float,
+                         diags: list, exact=None) -> None:
+    """``fit``, and where the joints pinned both ends of a part to one plane (an apron
+    told to sit on the legs and to butt the top the legs carry: it comes out 0 mm high),
+    the joints across that direction are moved to the next way the parts meet, or
+    dropped, and the fit is done again from the model's boxes."""
+    boxes = [(d.lo.copy(), d.hi.copy()) for d in drafts]
+    fit(drafts, joints, pitch, diags, exact=exact)
+    flat = {(d.key, k) for d, (lo, hi) in zip(drafts, boxes) for k in range(3)
+            if hi[k] - lo[k] >= 5.0 and d.size[k] < max(1.0, 0.2 * (hi[k] - lo[k]))}
+    if not flat:
+        return
+    for d, (lo, hi) in zip(drafts, boxes):
+        d.lo, d.hi = lo.copy(), hi.copy()
+    across = [i for i, j in enumerate(joints) if (j.a, j.axis) in flat or (j.b, j.axis) in flat]
+    # the joints the grammar assumed go first; those the geometry shows stay if they can
+    assumed = [i for i in across if not joints[i].source.startswith("geometry")]
+    for i in assumed or across:
+        j = joints[i]
+        c = contact_axis(by_key(drafts, j.a), by_key(drafts, j.b), tol, skip=j.axis)
+        joints[i] = None if c is None else Joint(j.a, j.b, c[0], c[1], j.source + " (moved)")
+        _diag(diags, "I127", f"{j.a} and {j.b} no longer meet along {'xyz'[j.axis]}: that squeezed "
+                             f"{' and '.join(sorted({k for k, _ in flat}))} flat", (j.a, j.b))
+    joints[:] = [j for j in joints if j is not None]
+    fit(drafts, joints, pitch, diags, exact=exact)
 
 
 def _exactness(analysis):
@@ -936,7 +965,7 @@ def infer(analysis, config: Config, material: str | None = None) -> SizedKit:
     joints = joints_from_parse(drafts, analysis, tol)
     close_support_gaps(drafts, joints, pitch, diags)
     raise_onto_bought_supports(drafts, tol, diags)
-    fit(drafts, joints, pitch, diags, exact=_exactness(analysis))
+    fit_without_collapse(drafts, joints, pitch, tol, diags, exact=_exactness(analysis))
     remove_overlaps(drafts, joints, diags)
     add_drawer_boxes(drafts, config, joints, diags)
     split_oversize(drafts, joints, config, tol, diags)

@@ -30,7 +30,9 @@ def build_kit(model: str, options, config, *, material=None, timer=None, nest_op
     parse = analysis.parse
     if not parse.ok:
         from .unsupported import recognise
-        what = recognise(analysis.primitives)
+        # only when the type was left to flatpack: a model the user calls a table is
+        # reported as a table that did not parse
+        what = recognise(analysis.primitives) if options.furniture_type == "auto" else None
         if what:
             raise ParseError(f"this looks like {what}, which flatpack does not make "
                              "(cabinets, bookcases, shelf units, tables and desks only)",
