@@ -5,8 +5,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from flatpack.infer import (Draft, Joint, _split_fronts, close_support_gaps, join_islands,
-                            joints_from_parse, remove_overlaps)
+from flatpack.infer import (
+    Draft,
+    Joint,
+    _split_fronts,
+    close_support_gaps,
+    join_islands,
+    joints_from_parse,
+    remove_overlaps,
+)
 
 
 def box(key, name, lo, hi, **kw):

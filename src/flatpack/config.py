@@ -8,14 +8,13 @@ be silently ignored.
 
 from __future__ import annotations
 
-import copy
 import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from .catalog import CATALOG_DIR
 from .errors import UsageError
+from .tomlfiles import merge, read_toml
 
 DEFAULT_PATH = CATALOG_DIR / "default-config.toml"
 
@@ -87,33 +86,12 @@ def _check_type(value, kind, where, problems):
     return ok
 
 
-def _merge(base: dict, over: dict) -> dict:
-    out = copy.deepcopy(base)
-    for k, v in over.items():
-        if isinstance(v, dict) and isinstance(out.get(k), dict):
-            out[k] = _merge(out[k], v)
-        else:
-            out[k] = v
-    return out
-
-
-def _read(path: Path, what: str) -> dict:
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise UsageError(f"{path}: {what} not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise UsageError(f"{path}: cannot read the {what} ({exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise UsageError(f"{path}: the {what} is not valid TOML: {exc}") from None
-
-
 def load_config(path: str | Path | None = None) -> Config:
-    data = _read(DEFAULT_PATH, "default configuration")
+    data = read_toml(DEFAULT_PATH, "default configuration")
     user = {}
     if path is not None:
-        user = _read(Path(path), "config file")
-        data = _merge(data, user)
+        user = read_toml(Path(path), "config file")
+        data = merge(data, user)
     problems: list[str] = []
     known = set(SCHEMA) | {"materials", "dxf"}
     for k in user:

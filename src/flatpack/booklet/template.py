@@ -10,14 +10,13 @@ as one ``TemplateError`` (a usage error, exit 2) naming each key.
 
 from __future__ import annotations
 
-import copy
 import string
-import tomllib
 import typing
 from dataclasses import MISSING, dataclass, field, fields, is_dataclass
 from pathlib import Path
 
 from ..errors import UsageError
+from ..tomlfiles import merge, read_toml
 
 _HERE = Path(__file__).resolve()
 TEMPLATE_DIR = _HERE.parents[1] / "templates_data"
@@ -235,26 +234,6 @@ class Template:
 
 # ---------------------------------------------------------------- loading
 
-def _read(path: Path, what: str) -> dict:
-    try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise TemplateError(f"{path}: {what} not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise TemplateError(f"{path}: cannot read the {what} ({exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise TemplateError(f"{path}: the {what} is not valid TOML: {exc}") from None
-
-
-def _merge(base: dict, over: dict) -> dict:
-    out = copy.deepcopy(base)
-    for k, v in over.items():
-        if isinstance(v, dict) and isinstance(out.get(k), dict):
-            out[k] = _merge(out[k], v)
-        else:
-            out[k] = v
-    return out
-
 
 def _is_colour(v: str) -> bool:
     return (len(v) == 7 and v[0] == "#"
@@ -419,10 +398,10 @@ def _check(t: Template, problems: list[str]) -> None:
 
 def load_template(path: str | Path | None = None) -> Template:
     """The default template, with the file at ``path`` (if any) merged over it."""
-    default = _read(DEFAULT_TEMPLATE, "default booklet template")
+    default = read_toml(DEFAULT_TEMPLATE, "default booklet template", TemplateError)
     data = default
     if path is not None:
-        data = _merge(default, _read(Path(path), "booklet template"))
+        data = merge(default, read_toml(Path(path), "booklet template", TemplateError))
     problems: list[str] = []
     t = _build(Template, data, "", problems, default)
     if t is not None:
