@@ -324,24 +324,20 @@ def _build_rule(r, idx, nts, terms, problems) -> Rule | None:
         elif n not in names:
             problems.append(f"{where}.{fld}: node {n!r} is not defined in rhs")
 
-    contacts = []
-    for c in _as_list(r.get("contacts"), f"{where}.contacts", problems):
-        m = re.fullmatch(r"\s*(\w+)\s*-\s*(\w+)\s*", c)
-        if not m:
-            problems.append(f"{where}.contacts: {c!r} is not 'a-b'")
-            continue
-        node_ref(m.group(1), "contacts")
-        node_ref(m.group(2), "contacts")
-        contacts.append((m.group(1), m.group(2)))
-    joints = []
-    for c in _as_list(r.get("joints"), f"{where}.joints", problems):
-        m = re.fullmatch(r"\s*(\w+)\s*>\s*(\w+)\s*", c)
-        if not m:
-            problems.append(f"{where}.joints: {c!r} is not 'a>b' (a butts against b)")
-            continue
-        node_ref(m.group(1), "joints")
-        node_ref(m.group(2), "joints")
-        joints.append((m.group(1), m.group(2)))
+    def pairs(fld: str, sep: str, form: str) -> list[tuple[str, str]]:
+        out = []
+        for c in _as_list(r.get(fld), f"{where}.{fld}", problems):
+            m = re.fullmatch(rf"\s*(\w+)\s*{re.escape(sep)}\s*(\w+)\s*", c)
+            if not m:
+                problems.append(f"{where}.{fld}: {c!r} is not {form}")
+                continue
+            node_ref(m.group(1), fld)
+            node_ref(m.group(2), fld)
+            out.append((m.group(1), m.group(2)))
+        return out
+
+    contacts = pairs("contacts", "-", "'a-b'")
+    joints = pairs("joints", ">", "'a>b' (a butts against b)")
     relations = []
     for text in _as_list(r.get("relations"), f"{where}.relations", problems):
         parsed = parse_relation(text)
