@@ -293,23 +293,20 @@ def plot_scaling(sc: dict, path: Path) -> None:
     fig = Figure(figsize=(10, 4), dpi=100)
     FigureCanvasAgg(fig)
     a1, a2 = fig.subplots(1, 2)
-    r = sc["by_resolution"]
-    x = [d["resolution"] for d in r]
-    a1.loglog(x, [d["voxelize_s"] for d in r], "o-", label="voxelize")
-    a1.loglog(x, [d["lex_s"] for d in r], "s-", label="lex")
-    a1.set_xlabel("voxels on the longest extent")
+    def panel(ax, rows, key, xlabel, title):
+        x = [d[key] for d in rows]
+        ax.loglog(x, [d["voxelize_s"] for d in rows], "o-", label="voxelize")
+        ax.loglog(x, [d["lex_s"] for d in rows], "s-", label="lex")
+        ax.set_xlabel(xlabel)
+        ax.set_title(title)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+
+    panel(a1, sc["by_resolution"], "resolution", "voxels on the longest extent",
+          f"{sc['model']}: against resolution")
     a1.set_ylabel("seconds")
-    a1.set_title(f"{sc['model']}: against resolution")
-    a1.grid(True, which="both", alpha=0.3)
-    a1.legend()
-    f = sc["by_faces"]
-    x = [d["faces"] for d in f]
-    a2.loglog(x, [d["voxelize_s"] for d in f], "o-", label="voxelize")
-    a2.loglog(x, [d["lex_s"] for d in f], "s-", label="lex")
-    a2.set_xlabel("faces (subdivided 0..n times), default resolution")
-    a2.set_title("against face count")
-    a2.grid(True, which="both", alpha=0.3)
-    a2.legend()
+    panel(a2, sc["by_faces"], "faces", "faces (subdivided 0..n times), default resolution",
+          "against face count")
     fig.tight_layout()
     fig.savefig(path, format="png")
 
