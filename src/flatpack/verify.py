@@ -148,8 +148,9 @@ def problems(report: dict) -> str:
     """One line naming what makes a kit unbuildable ('' when it is buildable)."""
     out = []
     for key, what in PROBLEMS.items():
-        items = report.get(key) or []
-        if items:
-            first = [str(x[0] if isinstance(x, tuple) else x) for x in items[:4]]
-            out.append(f"{len(items)} {what} ({', '.join(first)}{' ...' if len(items) > 4 else ''})")
+        names = list(dict.fromkeys(str(x[0] if isinstance(x, tuple) else x)
+                                   for x in report.get(key) or []))
+        if names:
+            out.append(f"{len(names)} {what} ({', '.join(names[:4])}"
+                       f"{' ...' if len(names) > 4 else ''})")
     return "; ".join(out)
