@@ -1,4 +1,5 @@
-"""Build primitive graphs straight from boxes (in voxels), for grammar and parser tests."""
+"""Boxes for tests: primitive graphs straight from boxes (in voxels), for grammar and parser
+tests, and closed box meshes (in model units) for the loader and voxelizer tests."""
 
 from __future__ import annotations
 
@@ -42,3 +43,13 @@ FIGURE5 = [
     ("h", (21, 0, 26), (38, 6, 28)),   # 7 ha right
     ("wheel", (3, 0, 0), (7, 6, 4)),   # 8 wheel (left)
 ]
+
+
+def box_mesh(lo, hi):
+    """A closed axis-aligned box: 8 vertices, 12 outward triangles."""
+    (x0, y0, z0), (x1, y1, z1) = lo, hi
+    v = np.array([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0],
+                  [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]], float)
+    f = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
+                  [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]])
+    return v, f

@@ -27,9 +27,12 @@ import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
+
+from boxes import box_mesh
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = REPO / "examples"
@@ -40,14 +43,7 @@ MEMORY_LIMIT = 8 << 30  # address space of each run (the 5M-face STL peaks at ~1
 
 # ----------------------------------------------------------------- mesh writers
 
-def box(lo, hi):
-    """A closed axis-aligned box: 8 vertices, 12 outward triangles."""
-    (x0, y0, z0), (x1, y1, z1) = lo, hi
-    v = np.array([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0],
-                  [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]], float)
-    f = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
-                  [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]])
-    return v, f
+box = box_mesh  # a closed axis-aligned box mesh (tests/boxes.py)
 
 
 def merge(parts):
@@ -737,18 +733,19 @@ def test_voxelize_coarsens_with_a_warning(caplog):
     assert any("coarsened" in r.getMessage() for r in caplog.records)
 
 
+def _parse_input(graphs, extents_mm):
+    """The parts of an Analysis that parse() reads."""
+    placed = SimpleNamespace(extents_mm=np.array(extents_mm))
+    return SimpleNamespace(graphs=graphs, placed=placed)
+
+
 def test_parser_stops_at_its_step_limit():
     """A parse that runs out of steps says so, and returns quickly."""
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
     from boxes import FIGURE5, graph_from_boxes
     from flatpack.grammar import load_grammar
     from flatpack.parse import parse
 
-    class A:  # the parts of an Analysis that parse() reads
-        graphs = graph_from_boxes(FIGURE5)
-
-        class placed:
-            extents_mm = np.array([400.0, 60.0, 440.0])
+    A = _parse_input(graph_from_boxes(FIGURE5), (400.0, 60.0, 440.0))
 
     g = load_grammar(REPO / "grammars" / "cabinet-2d.toml")
     t0 = time.perf_counter()
@@ -763,7 +760,6 @@ def test_parser_stops_at_its_step_limit():
 def test_parser_stops_at_its_time_limit():
     """A rack of 19 shelves and 18 short dividers that no rule of cabinet-2d derives: the
     search runs into the time limit (checked every 256 steps) and says so."""
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
     from boxes import graph_from_boxes
     from flatpack.grammar import load_grammar
     from flatpack.parse import parse
@@ -773,11 +769,7 @@ def test_parser_stops_at_its_time_limit():
     boxes += [("h", (2, 0, 4 + 10 * i), (38, 6, 6 + 10 * i)) for i in range(1, 20)]
     boxes += [("v", (19, 0, 6 + 10 * i), (21, 6, 14 + 10 * i)) for i in range(1, 19)]
 
-    class A:
-        graphs = graph_from_boxes(boxes)
-
-        class placed:
-            extents_mm = np.array([400.0, 60.0, 2020.0])
+    A = _parse_input(graph_from_boxes(boxes), (400.0, 60.0, 2020.0))
 
     g = load_grammar(REPO / "grammars" / "cabinet-2d.toml")
     t0 = time.perf_counter()

@@ -30,6 +30,7 @@ from hypothesis import HealthCheck, assume, event, example, given, settings
 from hypothesis import strategies as st
 from scipy import ndimage
 
+from boxes import box_mesh
 from flatpack.errors import InputError
 from flatpack.grammar import GrammarError, augment, load_grammar
 from flatpack.mesh_io import load_mesh
@@ -160,13 +161,7 @@ def test_loader_survives_corrupted_files(scratch, fmt, data):
 
 # ----------------------------------------------------------------- voxelizer
 
-def _box(lo, hi):
-    (x0, y0, z0), (x1, y1, z1) = lo, hi
-    v = np.array([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0],
-                  [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]], float)
-    f = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
-                  [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]])
-    return v, f
+_box = box_mesh  # a closed axis-aligned box mesh (tests/boxes.py)
 
 
 def _placed(v, f) -> PlacedMesh:
