@@ -427,18 +427,17 @@ def joints_from_parse(drafts: list[Draft], analysis, tol: float) -> list[Joint]:
 def _nearest_ends(joints: list[Joint], drafts: list[Draft], tol: float) -> list[Joint]:
     """One end of a part butts the nearest parts it meets there: a spindle under an apron
     under the top ends at the apron, not at both (which would squeeze the apron flat)."""
-    def face(j):
-        b = by_key(drafts, j.b)
-        return float(b.lo[j.axis]) if j.side < 0 else float(b.hi[j.axis])
+    by = {d.key: d for d in drafts}
 
-    ends: dict = {}
+    def reach(j):  # how far along the axis a's end goes to meet b (below b: b's low face)
+        b = by[j.b]
+        return float(b.lo[j.axis]) if j.side < 0 else -float(b.hi[j.axis])
+
+    nearest: dict = {}
     for j in joints:
-        ends.setdefault((j.a, j.axis, j.side), []).append(j)
-    keep = []
-    for (_, _, side), js in ends.items():
-        near = min(face(j) * -side for j in js)  # below a part: the lowest face above
-        keep += [j for j in js if face(j) * -side <= near + tol]
-    return [j for j in joints if j in keep]
+        end = (j.a, j.axis, j.side)
+        nearest[end] = min(nearest.get(end, np.inf), reach(j))
+    return [j for j in joints if reach(j) <= nearest[(j.a, j.axis, j.side)] + tol]
 
 
 def by_key(drafts: list[Draft], key: str) -> Draft:
