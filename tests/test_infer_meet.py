@@ -10,6 +10,7 @@ from flatpack.infer import (
     Joint,
     _split_fronts,
     close_support_gaps,
+    fit,
     join_islands,
     joints_from_parse,
     remove_overlaps,
@@ -82,6 +83,44 @@ def test_a_part_left_apart_is_joined_to_what_it_touches():
     join_islands([side, trim, door], joints, tol=5.0, diags=diags)
     assert [(j.a, j.b) for j in joints] == [("p2", "p1")] or [(j.a, j.b) for j in joints] == [("p1", "p2")]
     assert all("door" not in (j.a, j.b) for j in joints)
+
+
+def test_a_part_joined_across_a_small_gap_is_made_to_meet_it():
+    side = box("p1", "side", (0, 0, 0), (18, 400, 700), thickness_mm=18, thin_axis=0)
+    trim = box("p2", "trim", (18.3, 0, 650), (40, 400, 700), supply="solid")
+    joints = []
+    join_islands([side, trim], joints, tol=5.0, diags=[])
+    assert len(joints) == 1
+    assert trim.lo[0] == 18 and side.hi[0] == 18  # the smaller part moved, not the panel
+
+
+def _feet_blocks_shelf(shelf_z):
+    # a block (section 172 x 101 mm, snapped from the voxels) on each foot under one
+    # shelf; the right foot came out 1 mm thinner than its mirror
+    feet = [box(f"f{i}", "foot", (x, 0, 0), (x + 36, 172, h), supply="solid", thin_axis=1,
+                section_mm=(36.0, h)) for i, (x, h) in enumerate(((0, 50), (700, 49)))]
+    blocks = [box(f"b{i}", "leg", (x, 0, 49), (x + 36, 172, 150), supply="solid", thin_axis=0,
+                  section_mm=(172.0, 101.0)) for i, x in enumerate((0, 700))]
+    shelf = box("s", "shelf", (0, -20, shelf_z), (736, 180, shelf_z + 18), thickness_mm=18)
+    joints = [Joint(f"b{i}", f"f{i}", 2, 1, "g") for i in range(2)]
+    joints += [Joint("s", f"b{i}", 2, 1, "g") for i in range(2)]
+    return feet, blocks, shelf, joints
+
+
+def test_a_solid_held_at_both_ends_takes_the_length_the_joints_leave():
+    feet, blocks, shelf, joints = _feet_blocks_shelf(151.0)
+    diags = []
+    fit(feet + blocks + [shelf], joints, pitch=5.0, diags=diags)
+    for f, b in zip(feet, blocks):
+        assert abs(b.lo[2] - f.hi[2]) < 1e-6 and abs(b.hi[2] - shelf.lo[2]) < 1e-6
+    assert [f.size[2] for f in feet] == [50, 49] and abs(shelf.size[2] - 18) < 1e-6
+    assert not [d for d in diags if d["code"] == "W210"]
+
+
+def test_joints_that_would_squeeze_a_solid_to_half_its_section_do_not_win():
+    feet, blocks, shelf, joints = _feet_blocks_shelf(90.0)
+    fit(feet + blocks + [shelf], joints, pitch=5.0, diags=[])
+    assert [round(float(b.size[2]), 6) for b in blocks] == [101, 101]
 
 
 def test_slides_each_drawer_and_the_doors_are_steps_of_their_own():

@@ -534,10 +534,30 @@ def join_islands(drafts: list[Draft], joints: list[Joint], tol: float, diags: li
         if best is None:
             break
         _, x, y, (axis, side) = best
+        _close_onto(x, y, axis, side)
         joints.append(Joint(x.key, y.key, axis, side, "touching, joined to hold the piece together"))
         comp[find(x.key)] = find(y.key)
         _diag(diags, "I126", f"{x.key} ({x.name}) joined to {y.key} ({y.name}), which it touches: "
                              "the derivation left it apart from the rest", (x.key, y.key))
+
+
+def _close_onto(x: Draft, y: Draft, axis: int, side: int) -> None:
+    """Make x, which ends at y along axis (on y's ``side``), meet it exactly: the fit is
+    done when islands are joined, so the gap of a voxel or less is closed here, by the
+    smaller part whose stock thickness is not on that axis (the larger one meets
+    other parts with that face)."""
+    gap = float(x.lo[axis] - y.hi[axis]) if side > 0 else float(y.lo[axis] - x.hi[axis])
+    if gap <= 0:
+        return
+    # the face of each that looks at the other: x's low face when it lies above y
+    faces = [(x, side < 0, y), (y, side > 0, x)]
+    for d, high, other in sorted(faces, key=lambda f: float(np.prod(f[0].size))):
+        if not (d.supply == "sheet" and d.thin_axis == axis):
+            if high:
+                d.hi[axis] = other.lo[axis]
+            else:
+                d.lo[axis] = other.hi[axis]
+            return
 
 
 def raise_onto_bought_supports(drafts: list[Draft], tol: float, diags: list) -> None:
@@ -577,6 +597,7 @@ def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list,
     sys = BoxSystem(np.array([d.lo for d in drafts]), np.array([d.hi for d in drafts]))
     tol = 1.5 * pitch
     exact = exact or (lambda d, k, high: False)
+    held = _held_lengths(drafts, joints, idx)
     lo_all = np.min([d.lo for d in drafts], axis=0)
     hi_all = np.max([d.hi for d in drafts], axis=0)
     # 1. thickness and sections
@@ -601,15 +622,14 @@ def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list,
                 keep = (not outer_high) if d.surface_only else outer_high
                 sys.trust(i, keep, t, 20.0)
                 sys.trust(i, not keep, t, 0.05)
+        elif d.section_mm and d.name == "wheel":
+            dia, _, width = d.section_mm
+            axle = d.thin_axis
+            for k in range(3):
+                sys.size(i, k, width if k == axle else dia, f"{d.key} wheel")
         elif d.section_mm:
-            if d.name == "wheel":
-                dia, _, width = d.section_mm
-                axle = d.thin_axis
-                for k in range(3):
-                    sys.size(i, k, width if k == axle else dia, f"{d.key} wheel")
-            else:
-                cross = [k for k in range(3) if k != d.thin_axis]
-                for k, s in zip(cross, d.section_mm):
+            for k, s in _section_sizes(d):
+                if (i, k) not in held:
                     sys.size(i, k, s, f"{d.key} section")
     # 2. the floor
     for i, d in enumerate(drafts):
@@ -627,7 +647,16 @@ def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list,
         else:
             sys.equal_faces(a, True, b, False, j.axis, f"{j.a} butts {j.b}")
             sys.trust(a, True, j.axis, 0.0)
-    # 4. coplanar faces stay coplanar: touching parts, and the faces of the envelope
+    # 4. a section is a measurement snapped to a millimetre: where joints hold both ends
+    # of a solid part on an axis (a leg between a foot and a rail, the foot 1 mm thinner
+    # than its mirror) the part takes the length the joints leave it
+    for i, k in sorted(held):
+        for axis, s in _section_sizes(drafts[i]):
+            if axis == k:
+                if not sys.size(i, k, s, f"{drafts[i].key} section held by its joints"):
+                    drafts[i].evidence.append(f"{'xyz'[k]} length set by the joints at both "
+                                              f"ends, not its {s:.0f} mm section")
+    # 5. coplanar faces stay coplanar: touching parts, and the faces of the envelope
     n = len(drafts)
     for i in range(n):
         for k in range(n):
@@ -651,10 +680,38 @@ def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list,
     lo, hi = sys.solve()
     for i, d in enumerate(drafts):
         d.lo, d.hi = lo[i], hi[i]
-    important = [r for r in sys.refused if "coplanar" not in r]
+    important = [r for r in sys.refused if "coplanar" not in r and "held by" not in r]
     if important:
         _diag(diags, "W210", f"{len(important)} fitting constraint(s) contradicted others and "
                              f"were left out: {'; '.join(important[:4])}")
+
+
+def _held_lengths(drafts: list[Draft], joints: list[Joint],
+                  idx: dict) -> set[tuple[int, int]]:
+    """(part, axis) where joints hold both ends of a part and leave it at least half its
+    measured length (which counts what it grew into its neighbours): there the joints,
+    not the snapped section, decide.  Joints that would squeeze it more are the ones
+    that are wrong, and the section stays."""
+    ends: dict = {}
+    for j in joints:
+        a, b = by_key(drafts, j.a), by_key(drafts, j.b)
+        # each meets the other's face: b's high face and a's low one when a lies above
+        up = j.side > 0
+        ends.setdefault((idx[j.a], j.axis), {})[not up] = float(b.hi[j.axis] if up else b.lo[j.axis])
+        ends.setdefault((idx[j.b], j.axis), {})[up] = float(a.lo[j.axis] if up else a.hi[j.axis])
+    held = set()
+    for (i, k), faces in ends.items():
+        if len(faces) == 2 and faces[True] - faces[False] >= 0.5 * drafts[i].size[k]:
+            held.add((i, k))
+    return held
+
+
+def _section_sizes(d: Draft) -> list[tuple[int, float]]:
+    """(axis, size) of a solid part's section: the axes other than its thin axis."""
+    if not d.section_mm or d.name == "wheel" or (d.supply == "sheet"
+                                                 and d.shape in ("panel", "profile")):
+        return []
+    return list(zip([k for k in range(3) if k != d.thin_axis], d.section_mm))
 
 
 def fit_without_collapse(drafts: list[Draft], joints: list[Joint], pitch: float, tol: float,
