@@ -40,25 +40,32 @@ EMPTY, PANEL_X, PANEL_Y, PANEL_Z, STICK_X, STICK_Y, STICK_Z, JUNCTION = range(8)
 PANEL_KIND = {0: "v", 1: "f", 2: "h"}
 
 
-def run_lengths(filled: np.ndarray) -> list[np.ndarray]:
-    """For each axis, the length of the run of filled voxels through each voxel.
+def filled_runs(filled: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """The filled voxels and, for each, the length of the run of filled voxels through it
+    along x, y and z; only the filled voxels are visited.
 
-    filled : (nx, ny, nz) bool with an empty margin
-    returns three (nx, ny, nz) int32 arrays (0 on empty voxels)
+    filled : (nx, ny, nz) bool with an empty margin (so no run wraps to the next line)
+    returns (flat, runs, next_along): flat (n,) the voxels' C-order indices, sorted;
+    runs (n, 3) int32; next_along[k] (m, 2) pairs of voxel rows (into flat) that are
+    neighbours along axis k.
     """
-    out = []
+    shape = filled.shape
+    flat = np.flatnonzero(filled)
+    coords = np.unravel_index(flat, shape)
+    runs = np.empty((len(flat), 3), dtype=np.int32)
+    pairs = []
     for axis in range(3):
-        f = np.moveaxis(filled, axis, -1)
-        n = f.shape[-1]
-        idx = np.arange(n, dtype=np.int32)
-        zero_pos = np.where(f, np.int32(-1), idx)
-        last_zero = np.maximum.accumulate(zero_pos, axis=-1)
-        zero_pos_r = np.where(f, np.int32(n), idx)[..., ::-1]
-        next_zero = np.minimum.accumulate(zero_pos_r, axis=-1)[..., ::-1]
-        run = (next_zero - last_zero - 1).astype(np.int32)
-        run[~f] = 0
-        out.append(np.moveaxis(run, -1, axis))
-    return out
+        rest = [k for k in range(3) if k != axis]
+        # the index with ``axis`` varying fastest: a line along the axis is consecutive
+        key = (coords[rest[0]].astype(np.int64) * shape[rest[1]] + coords[rest[1]]) \
+            * shape[axis] + coords[axis]
+        order = np.argsort(key, kind="stable")
+        ks = key[order]
+        step = np.diff(ks) == 1
+        run_id = np.concatenate(([0], np.cumsum(~step)))
+        runs[order, axis] = np.bincount(run_id)[run_id]
+        pairs.append(np.stack([order[:-1][step], order[1:][step]], axis=1))
+    return flat, runs, pairs
 
 
 class Integral:
@@ -82,37 +89,53 @@ class Integral:
                 + s[x0, y0, z1] + s[x0, y1, z0] + s[x1, y0, z0] - s[x0, y0, z0])
 
 
-def classify_voxels(filled, runs, panel_max_vox: int, stick_max_vox: int) -> np.ndarray:
-    """Class of every voxel from its three run lengths (see module docstring)."""
-    r = np.stack(runs, axis=-1)  # (..., 3)
-    order = np.argsort(r, axis=-1, kind="stable")
-    rs = np.take_along_axis(r, order, axis=-1)
-    rmin, rmid, rmax = rs[..., 0], rs[..., 1], rs[..., 2]
-    cls = np.full(filled.shape, JUNCTION, dtype=np.uint8)
+def classify_runs(runs: np.ndarray, panel_max_vox: int, stick_max_vox: int) -> np.ndarray:
+    """Class of each filled voxel from its three run lengths (n, 3) (see module docstring)."""
+    order = np.argsort(runs, axis=1, kind="stable")
+    rs = np.take_along_axis(runs, order, axis=1)
+    rmin, rmid, rmax = rs[:, 0], rs[:, 1], rs[:, 2]
+    cls = np.full(len(runs), JUNCTION, dtype=np.uint8)
     panel = (rmin <= panel_max_vox) & (rmid >= 3 * rmin) & (rmid > panel_max_vox)
     stick = (~panel) & (rmid <= stick_max_vox) & (rmax >= 3 * rmid)
-    thin_axis = order[..., 0]
-    long_axis = order[..., 2]
-    cls[panel] = (PANEL_X + thin_axis[panel]).astype(np.uint8)
-    cls[stick] = (STICK_X + long_axis[stick]).astype(np.uint8)
-    cls[~filled] = EMPTY
+    cls[panel] = (PANEL_X + order[panel, 0]).astype(np.uint8)
+    cls[stick] = (STICK_X + order[stick, 2]).astype(np.uint8)
     return cls
 
 
-def _components(cls: np.ndarray, value: int, min_voxels: int):
-    """Bounding boxes (lo, hi) and voxel counts of the 6-connected pieces of a class."""
-    lab, n = ndimage.label(cls == value)
+def seed_pieces(filled: np.ndarray, panel_max_vox: int, stick_max_vox: int,
+                min_voxels: int) -> list[tuple[tuple, tuple, int]]:
+    """(lo, hi, class) of every 6-connected piece of panel or stick voxels of one class
+    with at least ``min_voxels`` voxels, by class and then in raster order of its first
+    voxel (the order ``ndimage.label`` would give)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    flat, runs, pairs = filled_runs(filled)
+    n = len(flat)
     if n == 0:
         return []
-    sizes = np.bincount(lab.ravel())[1:]
-    out = []
-    for i, sl in enumerate(ndimage.find_objects(lab)):
-        if sl is None or sizes[i] < min_voxels:
-            continue
-        lo = tuple(s.start for s in sl)
-        hi = tuple(s.stop for s in sl)
-        out.append((lo, hi, int(sizes[i])))
-    return out
+    cls = classify_runs(runs, panel_max_vox, stick_max_vox)
+    edges = np.concatenate(pairs)
+    same = (cls[edges[:, 0]] == cls[edges[:, 1]]) & (cls[edges[:, 0]] != JUNCTION)
+    edges = edges[same]
+    graph = coo_matrix((np.ones(len(edges), dtype=np.int8), (edges[:, 0], edges[:, 1])),
+                       shape=(n, n))
+    _, label = connected_components(graph, directed=False)
+    keep = cls != JUNCTION
+    label, rows = label[keep], np.flatnonzero(keep)
+    order = np.argsort(label, kind="stable")  # rows of a piece together, in raster order
+    label, rows = label[order], rows[order]
+    starts = np.flatnonzero(np.concatenate(([True], label[1:] != label[:-1])))
+    sizes = np.diff(np.append(starts, len(label)))
+    coords = np.stack(np.unravel_index(flat[rows], filled.shape), axis=1)
+    lo = np.minimum.reduceat(coords, starts, axis=0)
+    hi = np.maximum.reduceat(coords, starts, axis=0) + 1
+    first = flat[rows[starts]]
+    value = cls[rows[starts]]
+    big = np.flatnonzero(sizes >= min_voxels)
+    big = big[np.lexsort((first[big], value[big]))]
+    return [(tuple(int(v) for v in lo[i]), tuple(int(v) for v in hi[i]), int(value[i]))
+            for i in big]
 
 
 def grow_boxes(integral: Integral, lo: np.ndarray, hi: np.ndarray, thin_axis: np.ndarray,
@@ -171,17 +194,12 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
     big = int(dims.max())
     panel_max = max(2, int(round(0.1 * big)))
     stick_max = max(3, int(round(0.2 * big)))
-    runs = run_lengths(filled)
-    cls = classify_voxels(filled, runs, panel_max, stick_max)
     integral = Integral(filled)
-    total = int(filled.sum())
+    total = int(integral.s[-1, -1, -1])
 
     # 1. seeds
-    seeds = []  # (lo, hi, class)
     min_seed = max(LEX.min_voxels, int(0.00002 * total))
-    for value in (PANEL_X, PANEL_Y, PANEL_Z, STICK_X, STICK_Y, STICK_Z):
-        for lo, hi, n in _components(cls, value, min_seed):
-            seeds.append((lo, hi, value))
+    seeds = seed_pieces(filled, panel_max, stick_max, min_seed)  # (lo, hi, class)
     if not seeds:
         return Primitives(grid=grid, items=(), handle_voxels=total, filled_voxels=total,
                           notes=("no panel or stick found in the voxels",))
