@@ -6,8 +6,14 @@ from __future__ import annotations
 import numpy as np
 
 from flatpack.contacts import contact_pairs
-from flatpack.records import (ContactGraphs, Primitive, PrimitiveGraph, Primitives, VoxelGrid,
-                              frozen_array)
+from flatpack.records import (
+    ContactGraphs,
+    Primitive,
+    PrimitiveGraph,
+    Primitives,
+    VoxelGrid,
+    frozen_array,
+)
 
 
 def graph_from_boxes(boxes, pitch_mm: float = 10.0, margin: int = 1) -> ContactGraphs:

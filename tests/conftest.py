@@ -47,7 +47,7 @@ def _kit_for(path: str, furniture_type: str = "auto", units: str = "auto"):
         return analysis, None, exc
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def kit_for(path: str, furniture_type: str = "auto", units: str = "auto"):
     """(analysis, kit or None, error or None) for a model, computed once per run."""
     return _kit_for(path, furniture_type, units)

@@ -379,7 +379,7 @@ def check_step_pages(kit, pdf, pages, template):
         assert labels_in(text, labels) == want, step.n
         counts = {template.words.step_count.format(count=c, type=t)
                   for t, c in step_hardware(kit, step)}
-        def shown(c):  # "4x dowel" is not shown by "14x dowel"
+        def shown(c, text=text):  # "4x dowel" is not shown by "14x dowel"
             return re.search(rf"(?<![\d.]){re.escape(c)}", text) is not None
         for c in counts:
             assert shown(c), (step.n, c)

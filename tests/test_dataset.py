@@ -12,7 +12,7 @@ from flatpack.verify import check
 @pytest.mark.dataset
 def test_every_kit_of_the_dataset_is_buildable(dataset_kits):
     made, unbuildable, problems = 0, 0, []
-    for name, (row, analysis, kit, err) in sorted(dataset_kits.items()):
+    for name, (_, _, kit, err) in sorted(dataset_kits.items()):
         if kit is None:
             assert isinstance(err, FlatpackError) and err.exit_code in (4, 5), (name, err)
             unbuildable += err.exit_code == 5
@@ -32,7 +32,7 @@ def test_every_kit_of_the_dataset_is_buildable(dataset_kits):
 
 @pytest.mark.dataset
 def test_failures_say_which_primitives_were_left(dataset_kits):
-    for name, (row, analysis, kit, err) in dataset_kits.items():
+    for name, (_, analysis, kit, err) in dataset_kits.items():
         if kit is None and err.exit_code == 4:
             assert err.message.startswith("no derivation"), (name, err.message)
             assert analysis is not None and analysis.parse is not None

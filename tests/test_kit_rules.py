@@ -183,9 +183,9 @@ def test_box_system_butt_joint():
 
 
 def test_kit_json_is_deterministic(example_kits):
+    from flatpack.kit import build_kit
     from flatpack.outdir import dumps
     from flatpack.pipeline import AnalysisOptions
-    from flatpack.kit import build_kit
     _, k1 = build_kit(str(EXAMPLES / "trestle-table.obj"), AnalysisOptions(units="mm"),
                       load_config(), nest_parts=False)
     _, k2 = build_kit(str(EXAMPLES / "trestle-table.obj"), AnalysisOptions(units="mm"),

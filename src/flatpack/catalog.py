@@ -61,7 +61,7 @@ def _float(row: dict, key: str, path: Path, line: int, required: bool) -> float 
     return value
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def products(furniture_type: str | None = None) -> tuple[Product, ...]:
     path = CATALOG_DIR / "products.csv"
     out = []
@@ -84,7 +84,7 @@ def products(furniture_type: str | None = None) -> tuple[Product, ...]:
     return tuple(out)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def part_examples(part_type: str | None = None) -> tuple[PartExample, ...]:
     path = CATALOG_DIR / "part_examples.csv"
     out = []

@@ -29,7 +29,7 @@ import logging
 import re
 import time
 
-from .build import GeometryError, part_solid, placed_solid
+from .build import part_solid, placed_solid
 from .kitmodel import Kit, Part
 from .outdir import OutDir, part_stems, safe_name
 

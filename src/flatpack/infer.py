@@ -908,7 +908,7 @@ def split_oversize(drafts: list[Draft], joints: list[Joint], config: Config, tol
         plane = [k for k in range(3) if k != d.thin_axis]
         dims = {k: float(d.size[k]) for k in plane}
 
-        def fits(a, b):
+        def fits(a, b, sL=sL, sW=sW):
             return (max(a, b) <= sL + SHEET_EPS) and (min(a, b) <= sW + SHEET_EPS)
         if fits(*dims.values()):
             continue
@@ -1040,7 +1040,7 @@ def _qualify(drafts: list[Draft]) -> None:
     by_name: dict = {}
     for d in drafts:
         by_name.setdefault(d.name, []).append(d)
-    for name, ds in by_name.items():
+    for ds in by_name.values():
         if len(ds) == 2 and not any(d.qualifier for d in ds):
             a, b = sorted(ds, key=lambda d: d.centre[0])
             if abs(a.centre[0] - b.centre[0]) > 1:

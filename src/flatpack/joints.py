@@ -125,7 +125,7 @@ def frame_for(d: Draft, centre: np.ndarray) -> Frame:
     y_ax = int(np.argmax(np.abs(ydir)))
     W = float(size[y_ax])
     origin = np.empty(3)
-    for col, length in ((0, L), (1, W), (2, T)):
+    for col in range(3):
         k = int(np.argmax(np.abs(rot[:, col])))
         origin[k] = d.lo[k] if rot[k, col] > 0 else d.hi[k]
     return Frame(rot=rot, origin=origin, size=np.array([L, W, T]))

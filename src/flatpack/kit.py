@@ -61,10 +61,8 @@ def build_kit(model: str, options, config, *, material=None, timer=None, nest_op
 
 def run_kit(args, options) -> int:
     from .config import load_config
-    from .outdir import OutDir, safe_name
+    from .outdir import OutDir, check_target, safe_name
     from .pipeline import Timer
-
-    from .outdir import check_target
 
     t0 = time.perf_counter()
     out = Path(args.out) if args.out else Path("out") / safe_name(Path(args.model).stem, "model")

@@ -555,7 +555,7 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
                           for q in others), default=0)
             if inside < 0.8 * vol:  # a piece that is only the overlap with a neighbour goes
                 keep.append((plo, phi))
-        for k, (plo, phi) in enumerate(keep or pieces):
+        for plo, phi in keep or pieces:
             sl = tuple(slice(int(x), int(y)) for x, y in zip(plo, phi))
             vox = int(filled[sl].sum())
             vol = int(np.prod(np.subtract(phi, plo)))

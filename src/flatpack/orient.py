@@ -181,7 +181,7 @@ def interior_panels(occ: np.ndarray, axis: int) -> int:
 def proportion_distance(dims_whd, furniture_type: str) -> float:
     """RMS log-ratio distance of (W, D, H) to the nearest real product, scale removed."""
     best = math.inf
-    for s_log, err, _ in _product_fits(np.asarray(dims_whd, float), furniture_type):
+    for _, err, _ in _product_fits(np.asarray(dims_whd, float), furniture_type):
         best = min(best, err)
     return best
 

@@ -1027,7 +1027,6 @@ def assembly_steps(trail: list[Applied], grammar: Grammar, keys: dict) -> list[l
     symbols) present after each step, and a step dropped when it adds nothing.
     Each step lists the parts it adds, in the order the rules placed them.
     """
-    base_rules = {r.id: r for r in grammar.rules}
     sequence = []  # (rule id, trail index or None for an empty rule)
     for idx in reversed(range(len(trail))):
         app = trail[idx]
@@ -1040,7 +1039,7 @@ def assembly_steps(trail: list[Applied], grammar: Grammar, keys: dict) -> list[l
         else:
             groups.append((rid, [idx]))
     steps = []
-    for rid, idxs in groups:
+    for _, idxs in groups:
         added = []
         for idx in idxs:
             if idx is None:

@@ -44,7 +44,7 @@ def sample_kit() -> Kit:
     inner = W - 2 * T
 
     # --- parts
-    side_holes_l, side_holes_r, bottom_holes, top_holes, shelf_holes = [], [], [], [], []
+    side_holes_l, side_holes_r, bottom_holes, top_holes = [], [], [], []
     cid = 0
     steps_conns = {1: [], 2: [], 3: [], 4: [], 5: []}
 
@@ -72,7 +72,7 @@ def sample_kit() -> Kit:
             conns.append(Connector(id=c_c, type="cam-lock-15", parts=(side_pid, hid),
                                    positions_mm=tuple(cams), axis=axis, joint=f"side-{h_name}"))
             steps_conns[1].extend([c_d, c_c])
-            for (x, y, z), cc, kind in [(p, c_d, "dowel") for p in dowels] + \
+            for (_, y, z), cc, kind in [(p, c_d, "dowel") for p in dowels] + \
                                        [(p, c_c, "cam") for p in cams]:
                 # side: inner face; left side's inner face is part bottom (z=0) since part z -> kit -x
                 sz = z - z0  # part x of the side = height
@@ -131,7 +131,7 @@ def sample_kit() -> Kit:
     # legs: hanger bolts into the bottom
     legs = new_cid()
     leg_pos = [(x, y, z0) for x in (-W / 2 + 40, W / 2 - 40) for y in (-D / 2 + 40, D / 2 - 40)]
-    for (x, y, z) in leg_pos:
+    for (x, y, _) in leg_pos:
         bottom_holes.append(Hole("bottom", (x + inner / 2, y + D / 2, 0.0), (0, 0, 1), 7.0, 14.0, legs))
     conns.append(Connector(id=legs, type="hanger-bolt-m8", parts=("P03", "P08", "P09", "P10", "P11"),
                            positions_mm=tuple(leg_pos), axis=(0.0, 0.0, 1.0), joint="leg-bottom"))

@@ -69,7 +69,7 @@ def check(kit: Kit, limit_mm: float = TOL.joint_mm) -> dict:
         stack.extend(adj[n] - seen)
     islands = sorted(set(ids) - seen)
     degenerate = [p.id for p in kit.parts if min(p.size_mm) < 1.0]
-    outside, shallow, wall = [], [], []
+    outside, wall = [], []
     holes = 0
     for p in kit.parts:
         size = np.array(p.size_mm)
