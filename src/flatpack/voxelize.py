@@ -18,6 +18,7 @@ import logging
 import math
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
 
 from .constants import LIMITS, VOXELS
@@ -25,7 +26,6 @@ from .records import PlacedMesh, VoxelGrid, frozen_array
 
 log = logging.getLogger(__name__)
 
-_CHUNK = 1 << 21  # candidate voxels tested at once (memory ~ 0.5 GB peak at most)
 
 
 def choose_pitch(extents_mm, resolution: int | None = None,
@@ -128,122 +128,146 @@ def _scan_axis(occ, tri, n, d, shells=None, comp=None):
     """Scan-convert triangles whose normal is dominated by axis d."""
     a, b = [x for x in range(3) if x != d]
     shape = np.array(occ.shape)
-    lo = np.floor(tri.min(axis=1)).astype(np.int64)
-    hi = np.floor(tri.max(axis=1)).astype(np.int64)
-    lo = np.clip(lo, 0, shape - 1)
-    hi = np.clip(hi, 0, shape - 1)
-    na = hi[:, a] - lo[:, a] + 1
-    nb = hi[:, b] - lo[:, b] + 1
-    ncol = na * nb
-    # process triangles in groups whose columns fit in one chunk
-    order_end = np.cumsum(ncol)
-    start = 0
-    while start < len(tri):
-        base = order_end[start - 1] if start else 0
-        stop = int(np.searchsorted(order_end, base + _CHUNK // 4, side="right"))
-        stop = max(stop, start + 1)
-        _scan_group(occ, tri[start:stop], n[start:stop], lo[start:stop], hi[start:stop],
-                    na[start:stop], nb[start:stop], d, a, b, shells,
-                    comp[start:stop] if comp is not None else None)
-        start = stop
+    lo = np.clip(np.floor(tri.min(axis=1)).astype(np.int64), 0, shape - 1)
+    hi = np.clip(np.floor(tri.max(axis=1)).astype(np.int64), 0, shape - 1)
+    if shells is None:
+        smin = smax = np.zeros((1, 1, 1), dtype=np.int32)
+        comp = np.zeros(len(tri), dtype=np.int32)
+    else:
+        smin, smax = shells
+    _scan_kernel(occ, smin, smax, shells is not None, np.ascontiguousarray(tri, dtype=np.float64),
+                 np.ascontiguousarray(n, dtype=np.float64), lo, hi,
+                 np.ascontiguousarray(comp, dtype=np.int32), d, a, b)
 
 
-def _scan_group(occ, tri, n, lo, hi, na, nb, d, a, b, shells=None, comp=None):
-    ncol = na * nb
-    t_idx = np.repeat(np.arange(len(tri)), ncol)
-    first = np.repeat(np.cumsum(ncol) - ncol, ncol)
-    local = np.arange(len(t_idx)) - first
-    ia = lo[t_idx, a] + local // nb[t_idx]
-    ib = lo[t_idx, b] + local % nb[t_idx]
-    # plane n.(x - v0) = 0 solved for the d coordinate at the column centre
-    v0 = tri[t_idx, 0]
-    nn = n[t_idx]
-    ca, cb = ia + 0.5, ib + 0.5
-    zc = v0[:, d] - (nn[:, a] * (ca - v0[:, a]) + nn[:, b] * (cb - v0[:, b])) / nn[:, d]
-    spread = 0.5 * (np.abs(nn[:, a]) + np.abs(nn[:, b])) / np.abs(nn[:, d])
-    # voxel k (cube [k, k+1]) can touch the plane over this column only if
-    # k <= zc + spread and k + 1 >= zc - spread
-    z0 = np.maximum(np.ceil(zc - spread - 1 - 1e-9).astype(np.int64), lo[t_idx, d])
-    zmax = np.minimum(np.floor(zc + spread + 1e-9).astype(np.int64), hi[t_idx, d])
-    span = np.maximum(zmax - z0 + 1, 0)
-    k = np.repeat(np.arange(len(t_idx)), span)
-    if len(k) == 0:
-        return
-    off = np.arange(len(k)) - np.repeat(np.cumsum(span) - span, span)
-    cand = np.empty((len(k), 3), dtype=np.int64)
-    cand[:, a] = ia[k]
-    cand[:, b] = ib[k]
-    cand[:, d] = z0[k] + off
-    ti = t_idx[k]
-    for s in range(0, len(k), _CHUNK):
-        c = cand[s:s + _CHUNK]
-        hit = _tri_box_overlap(tri[ti[s:s + _CHUNK]], n[ti[s:s + _CHUNK]], c + 0.5)
-        c = c[hit]
-        occ[c[:, 0], c[:, 1], c[:, 2]] = True
-        if shells is not None:
-            ids = comp[ti[s:s + _CHUNK][hit]]
-            flat = np.ravel_multi_index((c[:, 0], c[:, 1], c[:, 2]), occ.shape)
-            np.minimum.at(shells[0].ravel(), flat, ids)
-            np.maximum.at(shells[1].ravel(), flat, ids)
+@njit(cache=True, nogil=True)
+def _scan_kernel(occ, smin, smax, with_shells, tri, n, lo, hi, comp, d, a, b):  # pragma: no cover
+    """For each triangle, the voxels over each column of its projection on the (a, b)
+    plane that can touch its plane (at most three) are tested with ``_overlaps``."""
+    c = np.empty(3)
+    for t in range(tri.shape[0]):
+        v0 = tri[t, 0]
+        nn = n[t]
+        spread = 0.5 * (abs(nn[a]) + abs(nn[b])) / abs(nn[d])
+        for ia in range(lo[t, a], hi[t, a] + 1):
+            for ib in range(lo[t, b], hi[t, b] + 1):
+                ca, cb = ia + 0.5, ib + 0.5
+                # the plane n.(x - v0) = 0 solved for the d coordinate at the column centre
+                zc = v0[d] - (nn[a] * (ca - v0[a]) + nn[b] * (cb - v0[b])) / nn[d]
+                z0 = max(int(np.ceil(zc - spread - 1 - 1e-9)), lo[t, d])
+                zmax = min(int(np.floor(zc + spread + 1e-9)), hi[t, d])
+                for iz in range(z0, zmax + 1):
+                    c[a], c[b], c[d] = ca, cb, iz + 0.5
+                    if not _overlaps(tri[t], nn, c):
+                        continue
+                    x, y, z = (ia, ib, iz) if d == 2 else ((ia, iz, ib) if d == 1 else (iz, ia, ib))
+                    occ[x, y, z] = True
+                    if with_shells:
+                        smin[x, y, z] = min(smin[x, y, z], comp[t])
+                        smax[x, y, z] = max(smax[x, y, z], comp[t])
 
 
-def _tri_box_overlap(tri, n, centre, h=0.5):
-    """Separating-axis test of triangles (k,3,3) against cubes of half-size h at centre (k,3).
-
-    Written with elementwise operations on (k,) columns: reductions over tiny axes
-    are what makes a numpy SAT slow.
-    """
-    eps = 1e-9
-    P = [[tri[:, v, j] - centre[:, j] for j in range(3)] for v in range(3)]  # P[vertex][axis]
-    ok = np.ones(len(tri), dtype=bool)
-    # box normals
+@njit(cache=True, nogil=True)
+def _overlaps(tri, n, centre):  # pragma: no cover
+    """Separating-axis test (Akenine-Moeller) of a triangle (3, 3) with normal n against
+    the unit cube at centre (3,)."""
+    h, eps = 0.5, 1e-9
+    P = np.empty((3, 3))
+    for v in range(3):
+        for j in range(3):
+            P[v, j] = tri[v, j] - centre[j]
     for j in range(3):
-        a, b, c = P[0][j], P[1][j], P[2][j]
-        ok &= (np.minimum(np.minimum(a, b), c) <= h + eps)
-        ok &= (np.maximum(np.maximum(a, b), c) >= -h - eps)
-    # triangle normal
-    nx, ny, nz = n[:, 0], n[:, 1], n[:, 2]
-    dist = nx * P[0][0] + ny * P[0][1] + nz * P[0][2]
-    rad = h * (np.abs(nx) + np.abs(ny) + np.abs(nz))
-    ok &= np.abs(dist) <= rad * (1 + eps) + eps
-    # edge x box-axis: the axis is perpendicular to the edge, so the edge's two
-    # ends project alike; the start and the opposite vertex are enough
+        if min(min(P[0, j], P[1, j]), P[2, j]) > h + eps:
+            return False
+        if max(max(P[0, j], P[1, j]), P[2, j]) < -h - eps:
+            return False
+    dist = n[0] * P[0, 0] + n[1] * P[0, 1] + n[2] * P[0, 2]
+    rad = h * (abs(n[0]) + abs(n[1]) + abs(n[2]))
+    if abs(dist) > rad * (1 + eps) + eps:
+        return False
     for v0, v1, v2 in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        ex = P[v1][0] - P[v0][0]
-        ey = P[v1][1] - P[v0][1]
-        ez = P[v1][2] - P[v0][2]
+        ex = P[v1, 0] - P[v0, 0]
+        ey = P[v1, 1] - P[v0, 1]
+        ez = P[v1, 2] - P[v0, 2]
         for ax in range(3):
             if ax == 0:
-                p0 = -ez * P[v0][1] + ey * P[v0][2]
-                p2 = -ez * P[v2][1] + ey * P[v2][2]
-                r = h * (np.abs(ez) + np.abs(ey))
+                p0 = -ez * P[v0, 1] + ey * P[v0, 2]
+                p2 = -ez * P[v2, 1] + ey * P[v2, 2]
+                r = h * (abs(ez) + abs(ey))
             elif ax == 1:
-                p0 = ez * P[v0][0] - ex * P[v0][2]
-                p2 = ez * P[v2][0] - ex * P[v2][2]
-                r = h * (np.abs(ez) + np.abs(ex))
+                p0 = ez * P[v0, 0] - ex * P[v0, 2]
+                p2 = ez * P[v2, 0] - ex * P[v2, 2]
+                r = h * (abs(ez) + abs(ex))
             else:
-                p0 = -ey * P[v0][0] + ex * P[v0][1]
-                p2 = -ey * P[v2][0] + ex * P[v2][1]
-                r = h * (np.abs(ey) + np.abs(ex))
+                p0 = -ey * P[v0, 0] + ex * P[v0, 1]
+                p2 = -ey * P[v2, 0] + ex * P[v2, 1]
+                r = h * (abs(ey) + abs(ex))
             r = r * (1 + eps) + eps
-            ok &= (np.minimum(p0, p2) <= r) & (np.maximum(p0, p2) >= -r)
-    return ok
+            if min(p0, p2) > r or max(p0, p2) < -r:
+                return False
+    return True
 
 
-def enclosed(mask: np.ndarray, structure=None, border_axes=(0, 1, 2)) -> np.ndarray:
+def enclosed(mask: np.ndarray, moves=(0, 1, 2), border_axes=(0, 1, 2)) -> np.ndarray:
     """Empty voxels that cannot reach the grid's border on ``border_axes`` through empty
-    voxels connected by ``structure`` (ndimage.binary_fill_holes, by labelling: ~3x faster)."""
-    lab, n = ndimage.label(~mask, structure=structure)
-    if n == 0:
-        return np.zeros_like(mask)
-    outside = np.zeros(n + 1, dtype=bool)
-    for ax in border_axes:
-        for idx in (0, -1):
-            sl = [slice(None)] * 3
-            sl[ax] = idx
-            outside[np.unique(lab[tuple(sl)])] = True
-    outside[0] = True
-    return ~outside[lab]
+    voxels, stepping along ``moves`` (all three axes: closed in 3D; two: closed within
+    each slice across the third).  A flood fill from the border."""
+    # walled all round, so that no step leaves the array; the walls are not seeds
+    walled = np.pad(np.asarray(mask, dtype=np.bool_), 1, constant_values=True)
+    reached = _flood_from_border(walled, np.array([k in moves for k in range(3)]),
+                                 np.array([k in border_axes for k in range(3)]))
+    return ~mask & ~reached[1:-1, 1:-1, 1:-1]
+
+
+@njit(cache=True, nogil=True)
+def _flood_from_border(walled, moves, border):  # pragma: no cover
+    nx, ny, nz = walled.shape
+    wall = walled.ravel()
+    seen = np.zeros(wall.size, dtype=np.bool_)
+    queue = np.empty(wall.size, dtype=np.int32)
+    tail = 0
+    for i in range(1, nx - 1):
+        for j in range(1, ny - 1):
+            for k in range(1, nz - 1):
+                f = (i * ny + j) * nz + k
+                if wall[f]:
+                    continue
+                if ((border[0] and (i == 1 or i == nx - 2)) or (border[1] and (j == 1 or j == ny - 2))
+                        or (border[2] and (k == 1 or k == nz - 2))):
+                    seen[f] = True
+                    queue[tail] = f
+                    tail += 1
+    steps = np.empty(6, dtype=np.int64)
+    m = 0
+    for axis, stride in ((0, ny * nz), (1, nz), (2, 1)):
+        if moves[axis]:
+            steps[m] = stride
+            steps[m + 1] = -stride
+            m += 2
+    head = 0
+    while head < tail:
+        f = queue[head]
+        head += 1
+        for s in range(m):
+            g = f + steps[s]
+            if not wall[g] and not seen[g]:
+                seen[g] = True
+                queue[tail] = g
+                tail += 1
+    return seen.reshape(walled.shape)
+
+
+def _label_holes(holes: np.ndarray):
+    """ndimage.label of a sparse mask, done over its bounding box only: (labels, objects)
+    in the coordinates of the whole grid."""
+    lab = np.zeros(holes.shape, dtype=np.int32)
+    idx = [np.flatnonzero(holes.any(axis=tuple(o for o in range(3) if o != k))) for k in range(3)]
+    box = tuple(slice(int(i[0]), int(i[-1]) + 1) for i in idx)
+    sub, _ = ndimage.label(holes[box])
+    lab[box] = sub
+    objects = [tuple(slice(s.start + b.start, s.stop + b.start) for s, b in zip(sl, box))
+               for sl in ndimage.find_objects(sub)]
+    return lab, objects
 
 
 def fill_cavities(surf: np.ndarray, shells=None, slab: float = 0.2, stick: float = 0.3,
@@ -262,8 +286,8 @@ def fill_cavities(surf: np.ndarray, shells=None, slab: float = 0.2, stick: float
     if not holes.any():
         return out
     big = max(surf.shape)
-    lab, _ = ndimage.label(holes)
-    for i, sl in enumerate(ndimage.find_objects(lab), start=1):
+    lab, objects = _label_holes(holes)
+    for i, sl in enumerate(objects, start=1):
         a, b, c = sorted(s.stop - s.start for s in sl)
         part_shaped = a <= slab * b or b <= stick * c or c <= tiny_frac * big
         if not part_shaped and shells is not None:
@@ -291,19 +315,12 @@ def fill_tubes(filled: np.ndarray, max_width_frac: float = 0.2) -> np.ndarray:
     max_w = max(2, int(max_width_frac * big))
     shape = np.array(filled.shape)
     for axis in range(3):
-        st = np.zeros((3, 3, 3), dtype=bool)
-        st[1, 1, 1] = True
-        for other in range(3):
-            if other != axis:
-                for d in (0, 2):
-                    idx = [1, 1, 1]
-                    idx[other] = d
-                    st[tuple(idx)] = True
-        holes = enclosed(filled, st, [o for o in range(3) if o != axis])
+        across = [o for o in range(3) if o != axis]
+        holes = enclosed(filled, across, across)
         if not holes.any():
             continue
-        lab, _ = ndimage.label(holes)
-        for i, sl in enumerate(ndimage.find_objects(lab), start=1):
+        lab, objects = _label_holes(holes)
+        for i, sl in enumerate(objects, start=1):
             size = [s.stop - s.start for s in sl]
             width = max(size[o] for o in range(3) if o != axis)
             if width > max_w or size[axis] < 3 * width:
