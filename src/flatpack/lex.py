@@ -28,6 +28,7 @@ import logging
 from dataclasses import replace
 
 import numpy as np
+from numba import njit
 from scipy import ndimage
 
 from .constants import LEX
@@ -144,42 +145,62 @@ def grow_boxes(integral: Integral, lo: np.ndarray, hi: np.ndarray, thin_axis: np
     """Expand boxes layer by layer while each new layer is at least ``layer_fill`` filled.
 
     lo, hi : (k, 3) int; thin_axis : (k,) int (-1: none); thin_max : (k,) int, the
-    largest size allowed along the thin axis.  Returns the grown (lo, hi).
+    largest size allowed along the thin axis.  Returns the grown (lo, hi).  Each box
+    grows on its own (a compiled loop per box), its six faces in turn, until none moves.
     """
-    lo = lo.copy()
-    hi = hi.copy()
-    shape = integral.shape
-    k = len(lo)
-    rows = np.arange(k)
-    for _ in range(max_iter):
-        changed = False
-        for axis in range(3):
-            for side in (0, 1):
-                nlo, nhi = lo.copy(), hi.copy()
-                if side:
-                    nlo[:, axis] = hi[:, axis]
-                    nhi[:, axis] = hi[:, axis] + 1
-                    inside = nhi[:, axis] <= shape[axis]
-                else:
-                    nhi[:, axis] = lo[:, axis]
-                    nlo[:, axis] = lo[:, axis] - 1
-                    inside = nlo[:, axis] >= 0
-                size = nhi - nlo
-                area = size.prod(axis=1)
-                cnt = integral.count(nlo, nhi)
-                ok = inside & (cnt >= layer_fill * area) & (area > 0)
-                along = thin_axis == axis
-                thick = hi[rows, axis] - lo[rows, axis]
-                ok &= ~along | (thick < thin_max)
-                if ok.any():
+    lo = np.array(lo, dtype=np.int64)
+    hi = np.array(hi, dtype=np.int64)
+    _grow(integral.s, lo, hi, np.asarray(thin_axis, dtype=np.int64),
+          np.asarray(thin_max, dtype=np.int64), float(layer_fill), int(max_iter))
+    return lo, hi
+
+
+@njit(cache=True, nogil=True)
+def _layer_count(s, lo0, lo1, lo2, hi0, hi1, hi2):  # pragma: no cover
+    """Filled voxels in the half-open box (summed-volume table s), clipped to the grid."""
+    n0, n1, n2 = s.shape[0] - 1, s.shape[1] - 1, s.shape[2] - 1
+    x0, y0, z0 = min(max(lo0, 0), n0), min(max(lo1, 0), n1), min(max(lo2, 0), n2)
+    x1, y1, z1 = min(max(hi0, 0), n0), min(max(hi1, 0), n1), min(max(hi2, 0), n2)
+    x1, y1, z1 = max(x1, x0), max(y1, y0), max(z1, z0)
+    return (s[x1, y1, z1] - s[x0, y1, z1] - s[x1, y0, z1] - s[x1, y1, z0]
+            + s[x0, y0, z1] + s[x0, y1, z0] + s[x1, y0, z0] - s[x0, y0, z0])
+
+
+@njit(cache=True, nogil=True)
+def _grow(s, lo, hi, thin_axis, thin_max, layer_fill, max_iter):  # pragma: no cover
+    shape = (s.shape[0] - 1, s.shape[1] - 1, s.shape[2] - 1)
+    nlo = np.empty(3, dtype=np.int64)
+    nhi = np.empty(3, dtype=np.int64)
+    for b in range(lo.shape[0]):
+        for _ in range(max_iter):
+            changed = False
+            for axis in range(3):
+                for side in range(2):
+                    for k in range(3):
+                        nlo[k], nhi[k] = lo[b, k], hi[b, k]
+                    if side:
+                        nlo[axis] = hi[b, axis]
+                        nhi[axis] = hi[b, axis] + 1
+                        inside = nhi[axis] <= shape[axis]
+                    else:
+                        nhi[axis] = lo[b, axis]
+                        nlo[axis] = lo[b, axis] - 1
+                        inside = nlo[axis] >= 0
+                    area = (nhi[0] - nlo[0]) * (nhi[1] - nlo[1]) * (nhi[2] - nlo[2])
+                    if not inside or area <= 0:
+                        continue
+                    cnt = _layer_count(s, nlo[0], nlo[1], nlo[2], nhi[0], nhi[1], nhi[2])
+                    if cnt < layer_fill * area:
+                        continue
+                    if thin_axis[b] == axis and hi[b, axis] - lo[b, axis] >= thin_max[b]:
+                        continue
                     changed = True
                     if side:
-                        hi[ok, axis] += 1
+                        hi[b, axis] += 1
                     else:
-                        lo[ok, axis] -= 1
-        if not changed:
-            break
-    return lo, hi
+                        lo[b, axis] -= 1
+            if not changed:
+                break
 
 
 def _box_overlap(alo, ahi, blo, bhi) -> int:
@@ -334,28 +355,48 @@ def _seam_points(mesh, pitch: float):
     return out
 
 
-def _clip_area(poly: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
-    """Area of a 2D polygon (k, 2) clipped to the rectangle [lo, hi] (Sutherland-Hodgman)."""
-    pts = [tuple(p) for p in poly]
-    for axis in (0, 1):
-        for bound, keep_above in ((lo[axis], True), (hi[axis], False)):
-            out = []
-            n = len(pts)
-            for i in range(n):
-                cur, nxt = pts[i], pts[(i + 1) % n]
-                cin = cur[axis] >= bound if keep_above else cur[axis] <= bound
-                nin = nxt[axis] >= bound if keep_above else nxt[axis] <= bound
-                if cin:
-                    out.append(cur)
-                if cin != nin:
-                    t = (bound - cur[axis]) / (nxt[axis] - cur[axis])
-                    out.append((cur[0] + t * (nxt[0] - cur[0]), cur[1] + t * (nxt[1] - cur[1])))
-            pts = out
-            if len(pts) < 3:
-                return 0.0
-    n = len(pts)
-    return 0.5 * abs(sum(pts[i][0] * pts[(i + 1) % n][1] - pts[i][1] * pts[(i + 1) % n][0]
-                         for i in range(n)))
+@njit(cache=True, nogil=True)
+def _clip_areas(tris: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:  # pragma: no cover
+    """Area of each 2D triangle (m, 3, 2) clipped to the rectangle [lo, hi]
+    (Sutherland-Hodgman: four half-planes leave at most seven corners)."""
+    out = np.zeros(tris.shape[0])
+    pts = np.empty((8, 2))
+    nxt_pts = np.empty((8, 2))
+    for t in range(tris.shape[0]):
+        n = 3
+        for v in range(3):
+            pts[v, 0], pts[v, 1] = tris[t, v, 0], tris[t, v, 1]
+        for axis in range(2):
+            for side in range(2):
+                bound = lo[axis] if side == 0 else hi[axis]
+                m = 0
+                for i in range(n):
+                    j = (i + 1) % n
+                    cur, nxt = pts[i, axis], pts[j, axis]
+                    cin = cur >= bound if side == 0 else cur <= bound
+                    nin = nxt >= bound if side == 0 else nxt <= bound
+                    if cin:
+                        nxt_pts[m, 0], nxt_pts[m, 1] = pts[i, 0], pts[i, 1]
+                        m += 1
+                    if cin != nin:
+                        f = (bound - cur) / (nxt - cur)
+                        nxt_pts[m, 0] = pts[i, 0] + f * (pts[j, 0] - pts[i, 0])
+                        nxt_pts[m, 1] = pts[i, 1] + f * (pts[j, 1] - pts[i, 1])
+                        m += 1
+                n = m
+                pts[:n] = nxt_pts[:n]
+                if n < 3:
+                    break
+            if n < 3:
+                break
+        if n < 3:
+            continue
+        acc = 0.0
+        for i in range(n):
+            j = (i + 1) % n
+            acc += pts[i, 0] * pts[j, 1] - pts[i, 1] * pts[j, 0]
+        out[t] = 0.5 * abs(acc)
+    return out
 
 
 class FacePlanes:
@@ -382,12 +423,16 @@ class FacePlanes:
         idx = np.flatnonzero(sel)[:2000]
         # a triangle wholly inside the rectangle needs no clipping
         whole = np.all(bmin[idx] >= lo2, axis=1) & np.all(bmax[idx] <= hi2, axis=1)
+        a = area[idx].copy()
+        clip = (a > 1.0) & ~whole
+        if clip.any():
+            a[clip] = _clip_areas(np.ascontiguousarray(t2[idx[clip]], dtype=np.float64),
+                                  np.asarray(lo2, dtype=np.float64), np.asarray(hi2, dtype=np.float64))
         out: dict = {}
-        for i, w in zip(idx, whole):
-            a = _clip_area(t2[i], lo2, hi2) if area[i] > 1.0 and not w else area[i]
-            if a > 0:
-                key = round(float(c[i]) * 4) / 4
-                out[key] = out.get(key, 0.0) + a
+        for ci, ai in zip(c[idx].tolist(), a.tolist()):
+            if ai > 0:
+                key = round(ci * 4) / 4
+                out[key] = out.get(key, 0.0) + ai
         return out
 
 
