@@ -6,7 +6,9 @@ root, or ``--manifest``) it measures, each in one run:
 - stage timings (load, orient, voxelize, lex, contacts, parse) per model and
   their medians, and the peak memory of each model's analysis: every model runs
   in its own process, which reports ``resource.getrusage`` peak RSS (and the RSS
-  after imports, so the analysis' own share can be told apart);
+  after imports, so the analysis' own share can be told apart); before its clock
+  starts, the process analyses a small box once, which loads numba's compiled
+  kernels (``warm_up_s`` in the report: a cost of each process, like its imports);
 - the parse rate per set with the manifest's ``--type`` and with ``--type auto``,
   and how often auto picks the manifest's type;
 - primitive coverage (``fidelity.primitive_coverage``: the coverage measure over
@@ -48,6 +50,7 @@ import numpy as np
 
 STAGES = ("load", "orient", "voxelize", "lex", "contacts", "parse")
 GOAL_ANALYSIS_S = 1.0  # the paper: "the runtime for each example is at most one second"
+GOAL_LEXICAL_MEDIAN_S = 0.5  # issue 2: load + voxelize + lex + contacts, median per model
 GOAL_FIDELITY_S = 1.0
 RESOLUTIONS = (60, 100, 160, 240, 320)
 RESOLUTIONS_QUICK = (60, 120, 240)
@@ -73,6 +76,28 @@ def _rss_mb() -> float:
     return kb / 1024.0 if sys.platform != "darwin" else kb / 1024.0 / 1024.0
 
 
+def _warm_up() -> float:
+    """Seconds to load the compiled kernels (numba: from its cache, or compiled on a first
+    run) by analysing a small box: a cost of the process, like its imports, paid before
+    the clock of the model starts."""
+    import tempfile
+
+    import trimesh
+
+    from .errors import FlatpackError
+    from .pipeline import AnalysisOptions, analyse
+
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        box = Path(tmp) / "box.obj"
+        trimesh.creation.box((800.0, 400.0, 1200.0)).export(box)
+        try:
+            analyse(str(box), AnalysisOptions(furniture_type="cabinet"))
+        except FlatpackError:
+            pass  # a box is no cabinet; the kernels ran
+    return time.perf_counter() - t0
+
+
 def worker_analyse(path: str, furniture_type: str) -> dict:
     """One model's analysis: stage seconds, peak memory, parse with its type and auto."""
     import scipy.ndimage  # noqa: F401 -- imports before the clock starts
@@ -82,9 +107,10 @@ def worker_analyse(path: str, furniture_type: str) -> dict:
     from .fidelity import group_boxes, part_recall_precision, primitive_coverage
     from .pipeline import AnalysisOptions, Timer, analyse
 
+    warm_up_s = _warm_up()
     base = _rss_mb()
     timer = Timer()
-    out: dict = {"type": furniture_type}
+    out: dict = {"type": furniture_type, "warm_up_s": warm_up_s}
     try:
         a = analyse(path, AnalysisOptions(furniture_type=furniture_type), timer)
     except Exception as exc:  # noqa: BLE001 -- reported, not raised
@@ -408,6 +434,8 @@ def run(argv=None) -> int:
     good = [r for r in per_model if "error" not in r]
     medians = {k: _median(r["timings_s"].get(k) for r in good) for k in STAGES}
     medians["analysis"] = _median(r["analysis_s"] for r in good)
+    # the lexical analysis of the issue: load (with orient) + voxelize + lex + contacts
+    medians["lexical"] = _median(r["analysis_s"] - r["timings_s"]["parse"] for r in good)
     medians["peak_rss_mb"] = _median(r["peak_rss_mb"] for r in good)
     medians["analysis_rss_mb"] = _median(r["peak_rss_mb"] - r["baseline_rss_mb"] for r in good)
     rates = parse_rates(models, results)
@@ -479,6 +507,9 @@ def run(argv=None) -> int:
                                         <= GOAL_ANALYSIS_S),
             "analysis_models": len(good),
             "analysis_goal_note": "the paper: at most 1 s per model; counted without load",
+            "lexical_median_at_most_s": GOAL_LEXICAL_MEDIAN_S,
+            "lexical_median_s": medians["lexical"],
+            "lexical_note": "median of load + orient + voxelize + lex + contacts per model",
             "primitive_coverage_s_max": max((r["primitive_coverage_s"] for r in good),
                                             default=None),
         },
@@ -546,6 +577,8 @@ def print_summary(rep: dict, out_dir: Path) -> None:
     p(f"\nanalysis goal (paper: <= {g['analysis_at_most_s']:g} s per model, without load): "
       f"{g['analysis_within_goal']} / {g['analysis_models']} models; "
       f"median analysis RSS {_f(med['analysis_rss_mb'], '{:.0f}')} MB above imports")
+    p(f"lexical analysis (load + orient + voxelize + lex + contacts): median "
+      f"{_f(g['lexical_median_s'])} s (goal <= {g['lexical_median_at_most_s']:g} s)")
     p("\nparse rate per set")
     p(_table(["set", "models", "with --type", "with auto", "auto picks type", "prim cov"],
              [[r["set"], r["models"], r["parsed_with_type"], r["parsed_auto"],
