@@ -163,3 +163,28 @@ def test_the_boards_of_a_lipped_top_become_one_panel_and_shelves_stay_apart():
     assert len(tops) == 1 and tops[0].lo == (0, 0, 50) and tops[0].hi == (100, 60, 53)
     assert tops[0].voxels == 100 * 60 * 3
     assert sorted(p.id for p in out if p.lo[2] == 20) == [6, 7]
+
+
+def _bottom_on_plinth(plinth_height: int) -> np.ndarray:
+    """Voxels of a bottom panel (2 voxels thick) on a plinth ring (front and two sides,
+    2 voxels wide) of the given height, with an empty margin."""
+    f = np.zeros((44, 34, 20), dtype=bool)
+    top = 1 + plinth_height
+    f[2:42, 2:32, top:top + 2] = True  # the bottom
+    f[3:41, 3:5, 1:top] = True  # the plinth front
+    f[3:5, 3:31, 1:top] = True  # its sides
+    f[39:41, 3:31, 1:top] = True
+    return f
+
+
+def test_a_panel_seed_does_not_reach_down_a_plinth_through_corner_voxels():
+    from flatpack.lex import PANEL_Z, seed_pieces
+    # the corner voxels of a tall plinth ring classify as horizontal panel too; the
+    # bottom's seed keeps to its own two layers
+    seeds = seed_pieces(_bottom_on_plinth(6), panel_max_vox=10, stick_max_vox=20, min_voxels=6)
+    bottom = [s for s in seeds if s[2] == PANEL_Z and s[1][0] - s[0][0] > 30]
+    assert bottom and bottom[0][0][2] == 7 and bottom[0][1][2] == 9
+    # a reach no longer than the body (a low frame under a thick top) stays
+    seeds = seed_pieces(_bottom_on_plinth(2), panel_max_vox=10, stick_max_vox=20, min_voxels=6)
+    bottom = [s for s in seeds if s[2] == PANEL_Z and s[1][0] - s[0][0] > 30]
+    assert bottom and bottom[0][0][2] == 1 and bottom[0][1][2] == 5

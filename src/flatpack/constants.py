@@ -44,6 +44,9 @@ class LexDefaults:
     # the share of a primitive's voxels that must be new (not claimed by an
     # earlier primitive) for it to be kept
     min_new_share: float = 0.3
+    # a seed spans, across its thin axes, the layers holding at least this share of its
+    # fullest layer: corner voxels where a plinth meets a bottom are not the bottom
+    seed_layer_share: float = 0.05
     # primitives under this many voxels are left to handles
     min_voxels: int = 6
 

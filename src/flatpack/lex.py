@@ -123,6 +123,8 @@ def seed_pieces(filled: np.ndarray, panel_max_vox: int, stick_max_vox: int,
                        shape=(n, n))
     _, label = connected_components(graph, directed=False)
     keep = cls != JUNCTION
+    if not keep.any():
+        return []
     label, rows = label[keep], np.flatnonzero(keep)
     order = np.argsort(label, kind="stable")  # rows of a piece together, in raster order
     label, rows = label[order], rows[order]
@@ -133,10 +135,50 @@ def seed_pieces(filled: np.ndarray, panel_max_vox: int, stick_max_vox: int,
     hi = np.maximum.reduceat(coords, starts, axis=0) + 1
     first = flat[rows[starts]]
     value = cls[rows[starts]]
+    _main_layers(coords, np.repeat(np.arange(len(starts)), sizes), value, lo, hi)
     big = np.flatnonzero(sizes >= min_voxels)
     big = big[np.lexsort((first[big], value[big]))]
     return [(tuple(int(v) for v in lo[i]), tuple(int(v) for v in hi[i]), int(value[i]))
             for i in big]
+
+
+def _main_layers(coords: np.ndarray, piece: np.ndarray, value: np.ndarray, lo: np.ndarray,
+                 hi: np.ndarray, share: float = LEX.seed_layer_share) -> None:
+    """Narrow each seed box, across its thin axes (a panel's thickness, a stick's
+    section), to the layers that hold at least ``share`` of its fullest layer's voxels.
+
+    A piece of one class can reach past its body through a few voxels that happen to
+    classify alike (where a plinth meets the bottom it stands under, the corner voxels
+    are thin vertically too); its bounding box would then be several times too thick
+    and grow into the neighbour.  A reach no longer than the body is left: it is the
+    body's own edge (the frame under a thick top).  coords (n, 3) and piece (n,) give every voxel of
+    every piece, value its class; lo, hi (pieces, 3) are narrowed in place."""
+    thin = np.zeros((len(value), 3), dtype=bool)
+    panel = value <= PANEL_Z
+    thin[panel, (value[panel] - PANEL_X).astype(int)] = True
+    stick = ~panel
+    thin[stick] = True
+    thin[stick, (value[stick] - STICK_X).astype(int)] = False
+    span = int(coords.max()) + 1 if len(coords) else 1
+    for k in range(3):
+        rows = thin[piece, k]
+        if not rows.any():
+            continue
+        key, count = np.unique(piece[rows].astype(np.int64) * span + coords[rows, k],
+                               return_counts=True)
+        pc, layer = key // span, key % span
+        first = np.flatnonzero(np.concatenate(([True], pc[1:] != pc[:-1])))
+        fullest = np.maximum.reduceat(count, first)
+        keep = count >= share * np.repeat(fullest, np.diff(np.append(first, len(pc))))
+        kp, kl = pc[keep], layer[keep]
+        starts = np.flatnonzero(np.concatenate(([True], kp[1:] != kp[:-1])))
+        ids = kp[starts]
+        body_lo = np.minimum.reduceat(kl, starts)
+        body_hi = np.maximum.reduceat(kl, starts) + 1
+        # a reach no longer than the body is its own edge (the lip of a thick top)
+        far = (hi[ids, k] - lo[ids, k]) - (body_hi - body_lo) > (body_hi - body_lo)
+        lo[ids[far], k] = body_lo[far]
+        hi[ids[far], k] = body_hi[far]
 
 
 def grow_boxes(integral: Integral, lo: np.ndarray, hi: np.ndarray, thin_axis: np.ndarray,
