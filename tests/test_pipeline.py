@@ -188,3 +188,27 @@ def test_a_panel_seed_does_not_reach_down_a_plinth_through_corner_voxels():
     seeds = seed_pieces(_bottom_on_plinth(2), panel_max_vox=10, stick_max_vox=20, min_voxels=6)
     bottom = [s for s in seeds if s[2] == PANEL_Z and s[1][0] - s[0][0] > 30]
     assert bottom and bottom[0][0][2] == 1 and bottom[0][1][2] == 5
+
+
+def test_a_leg_does_not_run_on_up_the_side_through_the_bottom_it_carries():
+    from flatpack.lex import lex
+    # a cabinet on four legs whose back legs sit right under the sides' back edges and the
+    # back: growing up through the bottom, the leg's box finds the layers above mostly
+    # filled (side and back) and would run to the top
+    W, D, H = 1100.0, 520.0, 1220.0
+    parts = [((-W / 2, -D / 2, 300), (W / 2, D / 2, 330)),  # bottom
+             ((-W / 2, -D / 2, 330), (-W / 2 + 30, D / 2, H - 30)),  # sides
+             ((W / 2 - 30, -D / 2, 330), (W / 2, D / 2, H - 30)),
+             ((-W / 2 + 30, D / 2 - 8, 330), (W / 2 - 30, D / 2, H - 30)),  # back
+             ((-W / 2, -D / 2, H - 30), (W / 2, D / 2, H))]  # top
+    for x in (-W / 2, W / 2 - 60):
+        for y in (-D / 2, D / 2 - 60):
+            parts.append(((x, y, 0), (x + 60, y + 60, 300)))  # legs
+    mesh = trimesh.util.concatenate([trimesh.creation.box(
+        bounds=np.array([lo, hi], float)) for lo, hi in parts])
+    placed = _placed(mesh)
+    prims = lex(voxelize(placed), mesh=placed)
+    legs = [p for p in prims.items if p.kind in ("leg", "pole")
+            and max(p.hi_mm[k] - p.lo_mm[k] for k in (0, 1)) < 100]
+    assert len(legs) == 4
+    assert all(abs(p.hi_mm[2] - 300) < 5 for p in legs), [p.hi_mm for p in legs]

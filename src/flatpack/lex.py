@@ -694,6 +694,62 @@ def trim_butt_ends(chosen, filled, grid: VoxelGrid, faces, cover: float = 0.85,
             ref[k] = (np.array(q.lo_mm), np.array(q.hi_mm))
         return ref[k]
 
+    def cut_back(i, alo, ahi, thin, u, side, cutters, covering):
+        """Where box i is cut back at the cutters' face (or None): what it loses must be
+        covered by the covering boxes, and the mesh must show the part stopping there."""
+        slo, shi = alo.copy(), ahi.copy()
+        if side:
+            c = min(int(boxes[j][0][u]) for j in cutters)
+            slo[u] = c
+        else:
+            c = max(int(boxes[j][1][u]) for j in cutters)
+            shi[u] = c
+        if (c - alo[u] if side else ahi[u] - c) < 2:
+            return None  # too little would be left
+        sl = tuple(slice(int(a), int(b)) for a, b in zip(slo, shi))
+        slab = np.asarray(filled[sl])
+        n = int(slab.sum())
+        if n == 0:
+            return None
+        mask = np.zeros(slab.shape, dtype=bool)
+        for j in covering:
+            blo, bhi = boxes[j][0].copy(), boxes[j][1].copy()
+            for k in range(3):  # a voxel of slack across the end: a flush overlay
+                if k != u:
+                    blo[k] -= 1
+                    bhi[k] += 1
+            lo_ = np.maximum(blo, slo) - slo
+            hi_ = np.minimum(bhi, shi) - slo
+            if np.all(hi_ > lo_):
+                mask[tuple(slice(int(a), int(b)) for a, b in zip(lo_, hi_))] = True
+        if (slab & mask).sum() < cover * n:
+            return None
+        if faces is None:
+            ok = any(all(boxes[j][0][k] < alo[k] and boxes[j][1][k] > ahi[k] for k in thin)
+                     for j in cutters)
+        else:
+            # the planes: the mesh faces the voxel boxes stand for (a voxel box
+            # overhangs its part's faces by up to a voxel)
+            rlo, rhi = refined(i)
+            js = sorted(cutters, key=lambda j: refined(j)[0][u])
+            near_p = refined(js[0])[0][u] if side else refined(js[-1])[1][u]
+            far_p = refined(js[-1])[1][u] if side else refined(js[0])[0][u]
+            sec_lo, sec_hi = _inset(rlo, rhi, 0.1 * pitch, skip=u)
+            slab_lo, slab_hi = rlo.copy(), rhi.copy()
+            if side:
+                slab_lo[u] = near_p
+            else:
+                slab_hi[u] = near_p
+            ok = (not _goes_on(faces, thin, slab_lo, slab_hi, pitch, through)
+                  and _faces_across(faces, u, (near_p, far_p), sec_lo, sec_hi, pitch, across))
+            # the box ends in the voxel layer holding the face it stands against
+            x = (near_p - grid.origin_mm[u]) / pitch
+            if side:
+                c = int(np.clip(np.ceil(x - 1e-6), c, ahi[u] - 1))
+            else:
+                c = int(np.clip(np.floor(x + 1e-6), alo[u] + 1, c))
+        return (c, set(cutters)) if ok else None
+
     for i, (alo, ahi) in enumerate(boxes):
         if np.any(ahi - alo < 2):
             continue
@@ -704,76 +760,37 @@ def trim_butt_ends(chosen, filled, grid: VoxelGrid, faces, cover: float = 0.85,
             if u in thin:
                 continue
             for side in (0, 1):
-                # the panels flat across this end, with the end inside them
-                cutters = []
+                # the panels flat across this end, with the end inside them; or, when the
+                # box runs on through a panel (a leg up through the bottom it carries and on
+                # along the side's back edge), the panel it runs through, provided that what
+                # lies past it belongs to other boxes
+                cutters, passed = [], []
                 for j, bu in panels:
                     if j == i or bu != u:
                         continue
                     blo, bhi = boxes[j]
                     if side:
                         inside = alo[u] + 1 < blo[u] < ahi[u] <= bhi[u] + 1
+                        runs_on = alo[u] + 1 < blo[u] and bhi[u] + 1 < ahi[u]
                     else:
                         inside = blo[u] - 1 <= alo[u] < bhi[u] < ahi[u] - 1
-                    if not inside:
+                        runs_on = blo[u] - 1 > alo[u] and bhi[u] < ahi[u] - 1
+                    if not (inside or runs_on):
                         continue
                     o = [k for k in range(3) if k != u]
                     if all(min(ahi[k], bhi[k]) > max(alo[k], blo[k]) for k in o):
-                        cutters.append(j)
-                if not cutters:
-                    continue
-                slo, shi = alo.copy(), ahi.copy()
-                if side:
-                    c = min(int(boxes[j][0][u]) for j in cutters)
-                    slo[u] = c
-                else:
-                    c = max(int(boxes[j][1][u]) for j in cutters)
-                    shi[u] = c
-                if (c - alo[u] if side else ahi[u] - c) < 2:
-                    continue  # too little would be left
-                sl = tuple(slice(int(a), int(b)) for a, b in zip(slo, shi))
-                slab = np.asarray(filled[sl])
-                n = int(slab.sum())
-                if n == 0:
-                    continue
-                mask = np.zeros(slab.shape, dtype=bool)
-                for j in cutters:
-                    blo, bhi = boxes[j][0].copy(), boxes[j][1].copy()
-                    for k in range(3):  # a voxel of slack across the end: a flush overlay
-                        if k != u:
-                            blo[k] -= 1
-                            bhi[k] += 1
-                    lo_ = np.maximum(blo, slo) - slo
-                    hi_ = np.minimum(bhi, shi) - slo
-                    if np.all(hi_ > lo_):
-                        mask[tuple(slice(int(a), int(b)) for a, b in zip(lo_, hi_))] = True
-                if (slab & mask).sum() < cover * n:
-                    continue
-                if faces is None:
-                    ok = any(all(boxes[j][0][k] < alo[k] and boxes[j][1][k] > ahi[k] for k in thin)
-                             for j in cutters)
-                else:
-                    # the planes: the mesh faces the voxel boxes stand for (a voxel box
-                    # overhangs its part's faces by up to a voxel)
-                    rlo, rhi = refined(i)
-                    js = sorted(cutters, key=lambda j: refined(j)[0][u])
-                    near_p = refined(js[0])[0][u] if side else refined(js[-1])[1][u]
-                    far_p = refined(js[-1])[1][u] if side else refined(js[0])[0][u]
-                    sec_lo, sec_hi = _inset(rlo, rhi, 0.1 * pitch, skip=u)
-                    slab_lo, slab_hi = rlo.copy(), rhi.copy()
-                    if side:
-                        slab_lo[u] = near_p
-                    else:
-                        slab_hi[u] = near_p
-                    ok = (not _goes_on(faces, thin, slab_lo, slab_hi, pitch, through)
-                          and _faces_across(faces, u, (near_p, far_p), sec_lo, sec_hi, pitch, across))
-                    # the box ends in the voxel layer holding the face it stands against
-                    x = (near_p - grid.origin_mm[u]) / pitch
-                    if side:
-                        c = int(np.clip(np.ceil(x - 1e-6), c, ahi[u] - 1))
-                    else:
-                        c = int(np.clip(np.floor(x + 1e-6), alo[u] + 1, c))
-                if ok:
-                    cuts[(i, u, side)] = (c, set(cutters))
+                        (cutters if inside else passed).append(j)
+                options = []  # (cutters, the boxes that must cover what is cut off)
+                if passed:
+                    near = min(passed, key=lambda j: boxes[j][0][u] if side else -boxes[j][1][u])
+                    options.append(([near], [j for j in range(len(boxes)) if j != i]))
+                if cutters:
+                    options.append((cutters, cutters))
+                for cutters, covering in options:
+                    cut = cut_back(i, alo, ahi, thin, u, side, cutters, covering)
+                    if cut is not None:
+                        cuts[(i, u, side)] = cut
+                        break
     drop = set()
     for (i, u, side), (_, js) in cuts.items():
         for (i2, _, _), (_, js2) in cuts.items():
