@@ -13,6 +13,7 @@ from flatpack.infer import (
     fit,
     join_islands,
     joints_from_parse,
+    overlay_inset_backs,
     remove_overlaps,
 )
 
@@ -121,6 +122,35 @@ def test_joints_that_would_squeeze_a_solid_to_half_its_section_do_not_win():
     feet, blocks, shelf, joints = _feet_blocks_shelf(90.0)
     fit(feet + blocks + [shelf], joints, pitch=5.0, diags=[])
     assert [round(float(b.size[2]), 6) for b in blocks] == [101, 101]
+
+
+def _carcass(back_lo, back_hi):
+    return [box("p1", "side", (-400, -200, 0), (-382, 200, 800), thin_axis=0),
+            box("p2", "side", (382, -200, 0), (400, 200, 800), thin_axis=0),
+            box("p3", "bottom", (-382, -200, 0), (382, 200, 18)),
+            box("p4", "top", (-382, -200, 782), (382, 200, 800)),
+            box("p5", "shelf", (-382, -200, 400), (382, 197, 418)),
+            box("p6", "back", back_lo, back_hi, thin_axis=1, thickness_mm=3.0)]
+
+
+def test_a_back_set_in_between_the_sides_is_laid_over_their_rear_edges():
+    drafts = _carcass((-382, 197, 18), (382, 200, 782))  # on its edges only
+    joints = [Joint("p6", "p1", 0, 1, "g"), Joint("p6", "p4", 2, -1, "g"),
+              Joint("p5", "p6", 1, -1, "g")]
+    diags = []
+    overlay_inset_backs(drafts, joints, tol=5.0, diags=diags)
+    back = drafts[-1]
+    assert list(back.lo) == [-400, 200, 0] and list(back.hi) == [400, 203, 800]
+    pairs = {(j.a, j.b, j.axis, j.side) for j in joints}
+    assert {("p1", "p6", 1, -1), ("p2", "p6", 1, -1), ("p3", "p6", 1, -1),
+            ("p4", "p6", 1, -1)} <= pairs
+    assert ("p6", "p1", 0, 1) not in pairs and ("p5", "p6", 1, -1) in pairs  # the shelf still butts it
+    assert [d["code"] for d in diags] == ["I128"]
+    # a back already over the rear edges stays as it is
+    drafts = _carcass((-400, 200, 0), (400, 203, 800))
+    joints = [Joint("p1", "p6", 1, -1, "g")]
+    overlay_inset_backs(drafts, joints, tol=5.0, diags=[])
+    assert list(drafts[-1].lo) == [-400, 200, 0] and len(joints) == 1
 
 
 def test_slides_each_drawer_and_the_doors_are_steps_of_their_own():

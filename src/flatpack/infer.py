@@ -458,6 +458,57 @@ def _meet_inside_another(a: Draft, b: Draft, drafts: list[Draft], tol: float,
     return False
 
 
+FRAMING = ("side", "top", "bottom", "divider", "fixed-shelf")  # a back is screwed to their edges
+
+
+def overlay_inset_backs(drafts: list[Draft], joints: list[Joint], tol: float,
+                        diags: list) -> None:
+    """A thin back set in between the carcass parts meets them only with its edges: held
+    by nothing unless the parts are grooved for it, which the kit does not machine.  It
+    is laid over their rear edges instead, as on a knock-down cabinet's nailed-on back
+    (rules.md), and screwed to them: it covers the carcass's rear, and the piece grows
+    by its thickness in depth.  (I128)"""
+    for b in [d for d in drafts if d.name == "back" and d.supply == "sheet"]:
+        t = b.thin_axis
+        others = [d for d in drafts if d is not b]
+        if not others:
+            continue
+        # the rear is the side of the back away from the middle of the piece
+        mid = (min(d.lo[t] for d in others) + max(d.hi[t] for d in others)) / 2
+        up = b.centre[t] > mid
+        rear = b.hi[t] if up else b.lo[t]
+        frame = [d for d in others if d.name in FRAMING and _touch(d, b, tol)
+                 and abs((d.hi[t] if up else d.lo[t]) - rear) <= tol]
+        if len(frame) < 2:
+            continue
+        # inset: it sits between two frame parts across one of its axes (the sides), not
+        # over their rear edges (a back that grew into the top and bottom in the voxels
+        # still sits between the sides)
+        o = [k for k in range(3) if k != t]
+        if not any(any(d.hi[k] <= b.lo[k] + 1.0 for d in frame)
+                   and any(d.lo[k] >= b.hi[k] - 1.0 for d in frame) for k in o):
+            continue
+        outside = [float(max(d.hi[t] for d in frame)) if up else float(min(d.lo[t] for d in frame))]
+        thick = float(b.thickness_mm or b.size[t])
+        old = (b.lo.copy(), b.hi.copy())
+        for k in o:
+            b.lo[k] = min(float(d.lo[k]) for d in frame)
+            b.hi[k] = max(float(d.hi[k]) for d in frame)
+        if up:
+            b.lo[t], b.hi[t] = outside[0], outside[0] + thick
+        else:
+            b.lo[t], b.hi[t] = outside[0] - thick, outside[0]
+        # its edge joints go; the parts that end at its face (shelves) still butt it
+        keys = {d.key for d in frame}
+        joints[:] = [j for j in joints if not ({j.a, j.b} & keys and b.key in (j.a, j.b))]
+        joints += [Joint(d.key, b.key, t, -1 if up else 1, "back laid over the rear edges")
+                   for d in frame]
+        grow = [f"{b.hi[k] - b.lo[k] - (old[1][k] - old[0][k]):.0f}" for k in o]
+        _diag(diags, "I128", f"{b.key} (back) sat between {', '.join(d.key for d in frame)} on its "
+                             f"edges; laid over their rear edges instead (+{grow[0]} x +{grow[1]} mm), "
+                             f"the piece {thick:.0f} mm deeper", (b.key,) + tuple(d.key for d in frame))
+
+
 CARRIERS = ("leg", "column", "side", "spindle", "hutch-side")  # parts that carry what is above
 
 
@@ -1019,6 +1070,7 @@ def infer(analysis, config: Config, material: str | None = None) -> SizedKit:
     assign_materials(drafts, config, object_type, diags, material)
     tol = 1.5 * pitch
     joints = joints_from_parse(drafts, analysis, tol)
+    overlay_inset_backs(drafts, joints, tol, diags)
     close_support_gaps(drafts, joints, pitch, diags)
     raise_onto_bought_supports(drafts, tol, diags)
     fit_without_collapse(drafts, joints, pitch, tol, diags, exact=_exactness(analysis))
