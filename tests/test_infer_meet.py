@@ -10,6 +10,7 @@ from flatpack.infer import (
     Joint,
     _split_fronts,
     close_support_gaps,
+    drop_open_joints,
     fit,
     join_islands,
     joints_from_parse,
@@ -122,6 +123,17 @@ def test_joints_that_would_squeeze_a_solid_to_half_its_section_do_not_win():
     feet, blocks, shelf, joints = _feet_blocks_shelf(90.0)
     fit(feet + blocks + [shelf], joints, pitch=5.0, diags=[])
     assert [round(float(b.size[2]), 6) for b in blocks] == [101, 101]
+
+
+def test_a_joint_across_a_gap_is_dropped_and_the_part_joined_to_what_it_touches():
+    rail = box("p1", "stretcher", (0, 0, 400), (700, 20, 420), supply="solid")
+    leg = box("p2", "leg", (-40, 0, 0), (0, 40, 460), supply="solid")
+    trim = box("p3", "trim", (0, 0, 280), (30, 15, 340), supply="solid")  # 60 mm under the rail
+    joints, diags = [Joint("p3", "p1", 2, -1, "attachment"), Joint("p1", "p2", 0, 1, "g")], []
+    drop_open_joints([rail, leg, trim], joints, diags)
+    assert [(j.a, j.b) for j in joints] == [("p1", "p2")] and diags[0]["code"] == "I129"
+    join_islands([rail, leg, trim], joints, tol=5.0, diags=diags)
+    assert {j.a for j in joints} | {j.b for j in joints} == {"p1", "p2", "p3"}
 
 
 def _carcass(back_lo, back_hi):

@@ -35,6 +35,7 @@ import numpy as np
 from . import catalog
 from .catalog import CATALOG_DIR
 from .config import Config
+from .constants import TOL
 from .errors import FabricationError, InputError, ParseError
 from .solve import BoxSystem
 
@@ -551,6 +552,26 @@ def _contact_area(a: Draft, b: Draft, axis: int, tol: float) -> float:
     o = [k for k in range(3) if k != axis]
     ov = np.minimum(a.hi[o], b.hi[o]) - np.maximum(a.lo[o], b.lo[o])
     return float(np.prod(np.clip(ov, 0, None))) if _touch(a, b, tol) else 0.0
+
+
+def drop_open_joints(drafts: list[Draft], joints: list[Joint], diags: list,
+                     limit_mm: float = TOL.joint_mm) -> None:
+    """A joint between parts the fit left apart (a trim the derivation attached to a rail
+    it does not reach, 60 mm off) would be a connector across a gap: it is dropped, and
+    the part is joined to what it does touch, if anything (``join_islands``).  (I129)"""
+    by = {d.key: d for d in drafts}
+    keep = []
+    for j in joints:
+        a, b = by.get(j.a), by.get(j.b)
+        if a is None or b is None:
+            continue
+        gap = float(np.max(np.maximum(b.lo - a.hi, a.lo - b.hi)))
+        if gap > limit_mm:
+            _diag(diags, "I129", f"{j.a} ({a.name}) and {j.b} ({b.name}) are {gap:.0f} mm apart "
+                                 "after the fit: not joined", (j.a, j.b))
+            continue
+        keep.append(j)
+    joints[:] = keep
 
 
 def join_islands(drafts: list[Draft], joints: list[Joint], tol: float, diags: list) -> None:
@@ -1077,6 +1098,7 @@ def infer(analysis, config: Config, material: str | None = None) -> SizedKit:
     remove_overlaps(drafts, joints, diags)
     add_drawer_boxes(drafts, config, joints, diags)
     split_oversize(drafts, joints, config, tol, diags)
+    drop_open_joints(drafts, joints, diags)
     join_islands(drafts, joints, tol, diags)
     _qualify(drafts)
     verify(drafts, config, object_type, diags)
