@@ -366,6 +366,7 @@ class Tracer:
         """Nodes with each attached piece inside its host: the host's box takes the
         piece in (a leg with its foot stands on the floor) and its contacts."""
         out = {k: v for k, v in nodes.items() if k not in attached}
+        self._touch.clear()  # a host keeps its id, not its primitives
         for t, h in attached.items():
             host, piece = out[h], nodes[t]
             out[h] = PNode(nid=host.nid, sym=host.sym, prims=host.prims | piece.prims,
