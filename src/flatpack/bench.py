@@ -78,8 +78,9 @@ def _rss_mb() -> float:
 
 def _warm_up() -> float:
     """Seconds to load the compiled kernels (numba: from its cache, or compiled on a first
-    run) by analysing a small box: a cost of the process, like its imports, paid before
-    the clock of the model starts."""
+    run) by analysing a box on a coarse grid (a few thousand voxels, so that the peak
+    memory stays the model's): a cost of the process, like its imports, paid before the
+    clock of the model starts."""
     import tempfile
 
     import trimesh
@@ -92,7 +93,7 @@ def _warm_up() -> float:
         box = Path(tmp) / "box.obj"
         trimesh.creation.box((800.0, 400.0, 1200.0)).export(box)
         try:
-            analyse(str(box), AnalysisOptions(furniture_type="cabinet"))
+            analyse(str(box), AnalysisOptions(furniture_type="cabinet", resolution=32))
         except FlatpackError:
             pass  # a box is no cabinet; the kernels ran
     return time.perf_counter() - t0
