@@ -191,3 +191,30 @@ def test_kit_json_is_deterministic(example_kits):
     _, k2 = build_kit(str(EXAMPLES / "trestle-table.obj"), AnalysisOptions(units="mm"),
                       load_config(), nest_parts=False)
     assert dumps(k1.to_json()) == dumps(k2.to_json())
+
+
+def test_holes_stay_blind_and_never_run_into_another_connector():
+    import numpy as np
+
+    from flatpack.infer import Draft
+    from flatpack.joints import HoleSink, frame_for
+    d = Draft(key="p1", name="bottom", role="bottom", lo=np.array([0.0, 0.0, 0.0]),
+              hi=np.array([800.0, 400.0, 12.0]), thickness_mm=12.0, thin_axis=2)
+    sink = HoleSink(frames={"p1": frame_for(d, np.array([400.0, 200.0, 500.0]))},
+                    parts={"p1": d})
+    assert sink.add("p1", (34, 64, 12), (0, 0, -1), 15.0, 10.0, "C1", kind="housing")
+    # a dowel from below, next to the cam housing from above: they would meet inside
+    assert not sink.add("p1", (32, 53, 0), (0, 0, 1), 8.0, 12.0, "C2")
+    assert "collide" in sink.problems[-1]
+    # asked 12 mm deep into a 12 mm panel, a dowel hole stops 2 mm short of the far face
+    assert sink.add("p1", (300, 53, 0), (0, 0, 1), 8.0, 12.0, "C2")
+    h = sink.holes["p1"][-1]
+    assert not h.through and h.depth_mm == 10.0
+    # the holes of one connector position go in together or not at all
+    e = Draft(key="p2", name="plinth", role="plinth", lo=np.array([0.0, 50.0, -80.0]),
+              hi=np.array([800.0, 62.0, 0.0]), thickness_mm=12.0, thin_axis=1)
+    sink.frames["p2"], sink.parts["p2"] = frame_for(e, np.array([400.0, 200.0, 500.0])), e
+    before = len(sink.holes["p1"])
+    assert not sink.add_all([("p2", (34, 56, 0), (0, 0, -1), 8.0, 20.0, "C3", "drill"),
+                             ("p1", (34, 56, 0), (0, 0, 1), 8.0, 12.0, "C3", "drill")])
+    assert len(sink.holes["p1"]) == before and "p2" not in sink.holes

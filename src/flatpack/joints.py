@@ -144,9 +144,26 @@ class HoleSink:
 
     def add(self, key: str, point_kit, axis_kit, dia: float, depth: float, cid: str,
             kind: str = "drill", optional: bool = False) -> bool:
-        d = self.parts[key]
-        if d.supply == "purchased":
-            return True  # bought parts come ready
+        return self.add_all([(key, point_kit, axis_kit, dia, depth, cid, kind)], optional)
+
+    def add_all(self, specs, optional: bool = False) -> bool:
+        """The holes of one connector position, in every part it joins: all of them or
+        none (a dowel with a hole in one part only is no joint).  specs: (key, point_kit,
+        axis_kit, diameter, depth, connector id, kind)."""
+        made = []
+        for key, point_kit, axis_kit, dia, depth, cid, kind in specs:
+            if self.parts[key].supply == "purchased":
+                continue  # bought parts come ready
+            hole = self._hole(key, point_kit, axis_kit, dia, depth, cid, kind, optional,
+                              made)
+            if hole is None:
+                return False
+            made.append((key, hole))
+        for key, hole in made:
+            self.holes.setdefault(key, []).append(hole)
+        return True
+
+    def _hole(self, key, point_kit, axis_kit, dia, depth, cid, kind, optional, pending):
         fr = self.frames[key]
         p = fr.to_part(point_kit)
         ax = fr.dir_to_part(axis_kit)
@@ -158,7 +175,7 @@ class HoleSink:
                 break
         if face is None:
             self.problems.append(f"{key}: hole axis {ax.tolist()} is not a face normal")
-            return False
+            return None
         k = int(np.argmax(np.abs(ax)))
         extent = fr.size[k]
         # snap onto the face plane
@@ -167,30 +184,47 @@ class HoleSink:
         others = [j for j in range(3) if j != k]
         for j in others:
             if p[j] < r + 0.5 - 1e-6 or p[j] > fr.size[j] - r - 0.5 + 1e-6:
-                if optional:
-                    return False
-                self.problems.append(f"{key}: a {dia:g} mm hole of {cid} lies off the {face} face")
-                return False
-        through = depth <= 0 or depth >= extent - TOL.blind_hole_wall_mm
-        if through and depth > 0 and kind != "drill":
-            depth = extent - TOL.blind_hole_wall_mm  # a cup or housing never breaks through
-            through = False
+                if not optional:
+                    self.problems.append(f"{key}: a {dia:g} mm hole of {cid} lies off the {face} face")
+                return None
+        # a hole asked for with a depth stays blind, 2 mm short of the far face (a dowel
+        # in a 12 mm bottom goes 10 mm in, not through); depth 0 asks for a through hole
+        through = depth <= 0 or (kind == "drill" and extent - TOL.blind_hole_wall_mm < 3.0)
         if through:
             depth = extent
+        else:
+            depth = min(depth, extent - TOL.blind_hole_wall_mm)
         hole = Hole(face=face, position_mm=tuple(round(float(v), 3) for v in p),
                     axis=tuple(float(v) + 0.0 for v in ax), diameter_mm=float(dia),
                     depth_mm=round(float(depth), 3), connector=cid, through=bool(through),
                     kind=kind)
-        mine = self.holes.setdefault(key, [])
+        mine = self.holes.get(key, []) + [h for k2, h in pending if k2 == key]
         for h in mine:
-            if h.face == face and math.dist(h.position_mm, hole.position_mm) < (h.diameter_mm + dia) / 2 + 1.0:
-                if optional:
-                    return False
-                if h.connector != cid or h.diameter_mm != dia:
+            if _collide(h, hole, extent):
+                if not optional and (h.connector != cid or h.diameter_mm != dia):
                     self.problems.append(f"{key}: holes of {h.connector} and {cid} collide")
-                return False
-        mine.append(hole)
-        return True
+                return None
+        return hole
+
+
+def _span(h: Hole, k: int, extent: float) -> tuple[float, float]:
+    """The range a hole occupies along its axis k (part frame)."""
+    return (0.0, h.depth_mm) if h.axis[k] > 0 else (extent - h.depth_mm, extent)
+
+
+def _collide(h: Hole, g: Hole, extent: float) -> bool:
+    """Two holes on parallel axes (the same face or the two opposite ones) that overlap
+    across the axis within 1 mm and along it (a dowel from below into a cam housing
+    from above)."""
+    k = int(np.argmax(np.abs(g.axis)))
+    if int(np.argmax(np.abs(h.axis))) != k:
+        return False
+    o = [j for j in range(3) if j != k]
+    if math.dist([h.position_mm[j] for j in o], [g.position_mm[j] for j in o]) \
+            >= (h.diameter_mm + g.diameter_mm) / 2 + 1.0:
+        return False
+    (a0, a1), (b0, b1) = _span(h, k, extent), _span(g, k, extent)
+    return min(a1, b1) > max(a0, b0)
 
 
 # ---------------------------------------------------------------- geometry of a joint
@@ -272,13 +306,21 @@ class Joiner:
         into_b[axis] = -float(side)
         cid = self.new_id()
         pts = []
+        # a pin that would run into another connector's hole is staggered along the joint
+        # (two dowels into one shelf from the leg below and the post above)
+        stagger = 1.5 * c["diameter_mm"] + 2.0
         for pu in pos:
-            p = _point(axis, plane, u, pu, v, vm)
-            ok_b = self.sink.add(b.key, p, into_b, c["diameter_mm"], c["depth_face_mm"], cid)
-            ok_a = self.sink.add(a.key, p, -into_b, c.get("end_diameter_mm", c["diameter_mm"]),
-                                 c["depth_end_mm"], cid)
-            if ok_a and ok_b:
-                pts.append(p)
+            for shift in (0.0, stagger, -stagger, None):
+                q = pu + (shift or 0.0)
+                if not u0 <= q <= u1:
+                    continue
+                p = _point(axis, plane, u, q, v, vm)
+                if self.sink.add_all([
+                        (b.key, p, into_b, c["diameter_mm"], c["depth_face_mm"], cid, "drill"),
+                        (a.key, p, -into_b, c.get("end_diameter_mm", c["diameter_mm"]),
+                         c["depth_end_mm"], cid, "drill")], optional=shift is not None):
+                    pts.append(p)
+                    break
         if not pts:
             return None, []
         length = u1 - u0
@@ -305,13 +347,13 @@ class Joiner:
         pts = []
         for pu in pos:
             p = _point(axis, plane, u, pu, v, vm)
-            ok = self.sink.add(b.key, p, into_b, c["bolt_diameter_mm"], c["bolt_depth_mm"], cid)
-            ok &= self.sink.add(a.key, p, -into_b, c["bore_diameter_mm"], c["bore_depth_mm"], cid)
             hp = p - into_b * c["housing_setback_mm"]
             hp[thin_a] = a.hi[thin_a] if hide[thin_a] > 0 else a.lo[thin_a]
-            ok &= self.sink.add(a.key, hp, -hide, c["housing_diameter_mm"], c["housing_depth_mm"],
-                                cid, kind="housing")
-            if ok:
+            if self.sink.add_all([
+                    (b.key, p, into_b, c["bolt_diameter_mm"], c["bolt_depth_mm"], cid, "drill"),
+                    (a.key, p, -into_b, c["bore_diameter_mm"], c["bore_depth_mm"], cid, "drill"),
+                    (a.key, hp, -hide, c["housing_diameter_mm"], c["housing_depth_mm"], cid,
+                     "housing")]):
                 pts.append(p)
         if not pts:
             return None, []
