@@ -38,6 +38,7 @@ from .config import Config
 from .constants import TOL
 from .errors import FabricationError, InputError, ParseError
 from .solve import BoxSystem
+from .verify import gap_between
 
 log = logging.getLogger(__name__)
 
@@ -489,16 +490,13 @@ def overlay_inset_backs(drafts: list[Draft], joints: list[Joint], tol: float,
         if not any(any(d.hi[k] <= b.lo[k] + 1.0 for d in frame)
                    and any(d.lo[k] >= b.hi[k] - 1.0 for d in frame) for k in o):
             continue
-        outside = [float(max(d.hi[t] for d in frame)) if up else float(min(d.lo[t] for d in frame))]
+        outside = float(max(d.hi[t] for d in frame)) if up else float(min(d.lo[t] for d in frame))
         thick = float(b.thickness_mm or b.size[t])
         old = (b.lo.copy(), b.hi.copy())
         for k in o:
             b.lo[k] = min(float(d.lo[k]) for d in frame)
             b.hi[k] = max(float(d.hi[k]) for d in frame)
-        if up:
-            b.lo[t], b.hi[t] = outside[0], outside[0] + thick
-        else:
-            b.lo[t], b.hi[t] = outside[0] - thick, outside[0]
+        b.lo[t], b.hi[t] = (outside, outside + thick) if up else (outside - thick, outside)
         # its edge joints go; the parts that end at its face (shelves) still butt it
         keys = {d.key for d in frame}
         joints[:] = [j for j in joints if not ({j.a, j.b} & keys and b.key in (j.a, j.b))]
@@ -565,7 +563,7 @@ def drop_open_joints(drafts: list[Draft], joints: list[Joint], diags: list,
         a, b = by.get(j.a), by.get(j.b)
         if a is None or b is None:
             continue
-        gap = float(np.max(np.maximum(b.lo - a.hi, a.lo - b.hi)))
+        gap = gap_between((a.lo, a.hi), (b.lo, b.hi))
         if gap > limit_mm:
             _diag(diags, "I129", f"{j.a} ({a.name}) and {j.b} ({b.name}) are {gap:.0f} mm apart "
                                  "after the fit: not joined", (j.a, j.b))
@@ -764,9 +762,10 @@ def _held_lengths(drafts: list[Draft], joints: list[Joint],
     measured length (which counts what it grew into its neighbours): there the joints,
     not the snapped section, decide.  Joints that would squeeze it more are the ones
     that are wrong, and the section stays."""
+    by = {d.key: d for d in drafts}
     ends: dict = {}
     for j in joints:
-        a, b = by_key(drafts, j.a), by_key(drafts, j.b)
+        a, b = by[j.a], by[j.b]
         # each meets the other's face: b's high face and a's low one when a lies above
         up = j.side > 0
         ends.setdefault((idx[j.a], j.axis), {})[not up] = float(b.hi[j.axis] if up else b.lo[j.axis])

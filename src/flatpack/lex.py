@@ -103,6 +103,11 @@ def classify_runs(runs: np.ndarray, panel_max_vox: int, stick_max_vox: int) -> n
     return cls
 
 
+def _group_starts(keys: np.ndarray) -> np.ndarray:
+    """Where each run of equal values starts in a sorted (or grouped) array."""
+    return np.flatnonzero(np.concatenate(([True], keys[1:] != keys[:-1])))
+
+
 def seed_pieces(filled: np.ndarray, panel_max_vox: int, stick_max_vox: int,
                 min_voxels: int) -> list[tuple[tuple, tuple, int]]:
     """(lo, hi, class) of every 6-connected piece of panel or stick voxels of one class
@@ -128,7 +133,7 @@ def seed_pieces(filled: np.ndarray, panel_max_vox: int, stick_max_vox: int,
     label, rows = label[keep], np.flatnonzero(keep)
     order = np.argsort(label, kind="stable")  # rows of a piece together, in raster order
     label, rows = label[order], rows[order]
-    starts = np.flatnonzero(np.concatenate(([True], label[1:] != label[:-1])))
+    starts = _group_starts(label)
     sizes = np.diff(np.append(starts, len(label)))
     coords = np.stack(np.unravel_index(flat[rows], filled.shape), axis=1)
     lo = np.minimum.reduceat(coords, starts, axis=0)
@@ -167,11 +172,11 @@ def _main_layers(coords: np.ndarray, piece: np.ndarray, value: np.ndarray, lo: n
         key, count = np.unique(piece[rows].astype(np.int64) * span + coords[rows, k],
                                return_counts=True)
         pc, layer = key // span, key % span
-        first = np.flatnonzero(np.concatenate(([True], pc[1:] != pc[:-1])))
+        first = _group_starts(pc)
         fullest = np.maximum.reduceat(count, first)
         keep = count >= share * np.repeat(fullest, np.diff(np.append(first, len(pc))))
         kp, kl = pc[keep], layer[keep]
-        starts = np.flatnonzero(np.concatenate(([True], kp[1:] != kp[:-1])))
+        starts = _group_starts(kp)
         ids = kp[starts]
         body_lo = np.minimum.reduceat(kl, starts)
         body_hi = np.maximum.reduceat(kl, starts) + 1
