@@ -196,6 +196,21 @@ def test_parse_returns_a_clean_failure_within_its_limits(tmp_path):
     assert not res.ok and res.tried and res.tried[0][0] == "test-pathological"
 
 
+def test_nonterminals_that_never_stand_together_prune_the_search():
+    g = load_grammar(GRAMMAR_DIR / "cabinet-3d.toml")
+    tr = P.Tracer(g, graph_from_boxes(FIGURE5).main, _budget(), fallback=True)
+    pair = lambda a, b: frozenset((a, b)) in tr.together  # noqa: E731
+    # an open shelf unit's G and a carcass's compartments belong to different start rules
+    assert not pair("G", "X") and not pair("G", "C") and not pair("G", "F")
+    # one carcass, one base; a carcass and the compartments it is made of never coexist
+    assert not pair("C", "C") and not pair("B", "B") and not pair("C", "X") and not pair("B", "L")
+    # several fronts (a list), several compartments, a carcass with its back and base
+    assert pair("D", "D") and pair("X", "X") and pair("C", "K") and pair("C", "B")
+    x = P.PNode(nid=90, sym="X", prims=frozenset([1]), lo=(0, 0, 0), hi=(1, 1, 1), terminal=False)
+    gnode = P.PNode(nid=91, sym="G", prims=frozenset([2]), lo=(0, 0, 0), hi=(1, 1, 1), terminal=False)
+    assert tr.apart({90: x, 91: gnode}, gnode) and not tr.apart({90: x}, x)
+
+
 def test_a_primitive_no_rule_can_take_fails_without_a_search():
     g = load_grammar(GRAMMAR_DIR / "cabinet-2d.toml")
     boxes = FIGURE5 + [("f", (10, 6, 10), (30, 7, 30))]  # no rule of the 2D grammar takes f

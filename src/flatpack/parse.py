@@ -312,6 +312,7 @@ class Tracer:
         for sym in set(grammar.super_of(t) for t in grammar.terminals):
             for k in grammar.kinds_for(sym):
                 self.kinds_of.setdefault(k, set()).add(sym)
+        self.together = self._together()
         self._symtest: dict = {}
         self._plans: dict = {}
         self.positions: dict = {}  # primitive id -> the rule positions it may fill
@@ -320,6 +321,36 @@ class Tracer:
         self.stable_leaf: set = set()
         self.leaf_only: set = set()
         self.relaxed = False  # relations that may still come true count as true
+
+    def _together(self) -> set:
+        """Pairs of nonterminals that can stand side by side in one sentential form: some
+        rule derives one from one node of its right side and the other from another (or,
+        for a list rule, from two of its items).  A state holding a pair that cannot is
+        no step of any derivation (a G of an open shelf unit beside an X of a carcass)."""
+        reach = {a: {a} for a in self.nonterminals}
+        changed = True
+        while changed:
+            changed = False
+            for r in self.rules:
+                for _, s in r.rhs:
+                    if s in self.nonterminals and not reach[s] <= reach[r.lhs]:
+                        reach[r.lhs] |= reach[s]
+                        changed = True
+        pairs = set()
+        for r in self.rules:
+            subs = [reach[s] for _, s in r.rhs if s in self.nonterminals]
+            if r.collect:
+                subs = subs * 2
+            for i, a in enumerate(subs):
+                for b in subs[i + 1:]:
+                    pairs |= {frozenset((x, y)) for x in a for y in b}
+        return pairs
+
+    def apart(self, nodes, made: PNode) -> bool:
+        """Does the node just made stand beside a nonterminal it never can?"""
+        together = self.together
+        return any(not n.terminal and n.nid != made.nid
+                   and frozenset((n.sym, made.sym)) not in together for n in nodes.values())
 
     # -- nodes and adjacency
     def initial(self):
@@ -905,6 +936,8 @@ class Tracer:
                 if rule.lhs == self.g.start and len([x for x in m.values() if not x.generated]) != len(nodes):
                     continue
                 new, app = self.contract(nodes, rule, m)
+                if self.apart(new, app.made):
+                    continue
                 nst = State(new)
                 if (not self.alive(nst, app.made) or self.dead_around(nst, app.made)
                         or self.leaf_dead(nst) is not None):
