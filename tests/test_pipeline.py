@@ -212,3 +212,30 @@ def test_a_leg_does_not_run_on_up_the_side_through_the_bottom_it_carries():
             and max(p.hi_mm[k] - p.lo_mm[k] for k in (0, 1)) < 100]
     assert len(legs) == 4
     assert all(abs(p.hi_mm[2] - 300) < 5 for p in legs), [p.hi_mm for p in legs]
+
+
+def test_a_side_with_two_doors_open_in_its_plane_stays_one_panel_and_the_doors_two():
+    from flatpack.lex import lex
+    # a tall cabinet whose two doors stand open at right angles, in the plane of the right
+    # side: the side's layers are only a third filled at the band between the doors, so
+    # growth stops there; the side is still one panel (no seam crosses it), and the doors,
+    # whose end faces do cross the plane there, stay two
+    W, D, H, T = 560.0, 280.0, 1700.0, 24.0
+    parts = [((-W / 2, 0, 0), (-W / 2 + T, D, H)),  # left side
+             ((W / 2 - T, 0, 0), (W / 2, D, H)),  # right side
+             ((-W / 2 + T, 0, 10), (W / 2 - T, D - 12, 10 + T)),  # bottom
+             ((-W / 2 + T, 0, H - T), (W / 2 - T, D, H)),  # top
+             ((-W / 2 + T, 0, 1140), (W / 2 - T, D - 12, 1140 + T)),  # shelf
+             ((-W / 2 + T, D - 12, 10 + T), (W / 2 - T, D, H - T)),  # back
+             ((W / 2 - T, -W, 0), (W / 2, -1, 1140)),  # lower door, open
+             ((W / 2 - T, -W, 1164), (W / 2, -1, H))]  # upper door, open
+    mesh = trimesh.util.concatenate([trimesh.creation.box(
+        bounds=np.array([lo, hi], float)) for lo, hi in parts])
+    placed = _placed(mesh)
+    prims = lex(voxelize(placed), mesh=placed)
+    right = [p for p in prims.items if p.kind == "v" and p.lo_mm[0] > 0]
+    side = [p for p in right if p.lo_mm[1] > -20]
+    doors = [p for p in right if p.hi_mm[1] < 20]
+    assert len(side) == 1 and side[0].hi_mm[2] - side[0].lo_mm[2] > H - 20, [p.lo_mm for p in right]
+    assert len(doors) == 2
+    assert not [p for p in prims.items if p.kind == "handle"]

@@ -306,6 +306,7 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
         items.append(_make_primitive(pid, blo, bhi, val, n_box, grid, dims))
     if samples is not None:
         items = split_at_seams(items, grid, samples, planes=planes)
+        items = join_stacked_panels(items, grid, samples, planes=planes)
     items, n_joined = join_top_boards(items)
     items, handles, absorbed, noise = _leftovers(filled, items)
     items += [_make_handle(len(items) + 1 + j, h, grid) for j, h in enumerate(handles)]
@@ -563,6 +564,47 @@ def _refine_edges(lo, hi, moved, planes: FacePlanes, pitch: float) -> None:
                 moved[u, 1] = True
 
 
+def _best_seam(samples, lo, hi, t, others, pitch: float, slack: float, share: float,
+               axes=(0, 1, 2)):
+    """The strongest seam across a panel box (mm) of thin axis ``t``, cut across one of
+    ``axes``: (score, axis, position), or None.  Faces of the ``others`` boxes grown into
+    it are no seams."""
+    best = None
+    for u, (pts, wts) in samples.items():
+        if u == t or u not in axes:
+            continue
+        w = [k for k in range(3) if k != u]
+        cross = float(np.prod([hi[k] - lo[k] for k in w]))
+        if cross <= 0:
+            continue
+        idx = np.flatnonzero(np.all((pts >= lo - 0.3 * pitch) & (pts <= hi + 0.3 * pitch),
+                                    axis=1))
+        sub = pts[idx]
+        for olo, ohi in others:  # faces of another part (grown into this box) are not seams
+            if len(sub) == 0:
+                break
+            if np.any(olo - slack > hi + 0.3 * pitch) or np.any(ohi + slack < lo - 0.3 * pitch):
+                continue  # a part that does not reach this box
+            keep = ~np.all((sub >= olo - slack) & (sub <= ohi + slack), axis=1)
+            idx, sub = idx[keep], sub[keep]
+        if len(idx) == 0:
+            continue
+        pos = sub[:, u]
+        bins = np.round((pos - lo[u]) / (0.5 * pitch)).astype(int)
+        sums = np.bincount(bins - bins.min(), weights=wts[idx])
+        for off in np.argsort(-sums):
+            x = lo[u] + (off + bins.min()) * 0.5 * pitch
+            if sums[off] < share * cross:
+                break
+            if x - lo[u] < 2.5 * pitch or hi[u] - x < 2.5 * pitch:
+                continue  # the panel's own ends
+            score = sums[off] / cross
+            if best is None or score > best[0]:
+                best = (score, u, x)
+            break
+    return best
+
+
 def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
                    planes=None) -> list:
     """Split a panel where the mesh has an internal seam: the end faces of two parts that
@@ -575,45 +617,9 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
     filled = np.asarray(grid.filled)
     slack = (0.25 if planes is not None else 0.5) * pitch  # boxes on the mesh's planes are exact
 
-    def best_seam(lo, hi, t, others):
-        best = None
-        for u, (pts, wts) in samples.items():
-            if u == t:
-                continue
-            w = [k for k in range(3) if k != u]
-            cross = float(np.prod([hi[k] - lo[k] for k in w]))
-            if cross <= 0:
-                continue
-            idx = np.flatnonzero(np.all((pts >= lo - 0.3 * pitch) & (pts <= hi + 0.3 * pitch),
-                                        axis=1))
-            sub = pts[idx]
-            for olo, ohi in others:  # faces of another part (grown into this box) are not seams
-                if len(sub) == 0:
-                    break
-                if np.any(olo - slack > hi + 0.3 * pitch) or np.any(ohi + slack < lo - 0.3 * pitch):
-                    continue  # a part that does not reach this box
-                keep = ~np.all((sub >= olo - slack) & (sub <= ohi + slack), axis=1)
-                idx, sub = idx[keep], sub[keep]
-            if len(idx) == 0:
-                continue
-            pos = sub[:, u]
-            bins = np.round((pos - lo[u]) / (0.5 * pitch)).astype(int)
-            sums = np.bincount(bins - bins.min(), weights=wts[idx])
-            for off in np.argsort(-sums):
-                x = lo[u] + (off + bins.min()) * 0.5 * pitch
-                if sums[off] < share * cross:
-                    break
-                if x - lo[u] < 2.5 * pitch or hi[u] - x < 2.5 * pitch:
-                    continue  # the panel's own ends
-                score = sums[off] / cross
-                if best is None or score > best[0]:
-                    best = (score, u, x)
-                break
-        return best
-
     def split(lo_v, hi_v, t, depth, others):
         lo, hi = grid.to_mm(lo_v), grid.to_mm(hi_v)
-        seam = best_seam(lo, hi, t, others) if depth < 8 else None
+        seam = _best_seam(samples, lo, hi, t, others, pitch, slack, share) if depth < 8 else None
         if seam is None:
             return [(lo_v, hi_v)]
         _, u, x = seam
@@ -653,6 +659,86 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
             vol = int(np.prod(np.subtract(phi, plo)))
             out.append(replace(p, lo=tuple(int(v) for v in plo), hi=tuple(int(v) for v in phi),
                                voxels=vox, fill=round(vox / max(1, vol), 4)))
+    return out
+
+
+def join_stacked_panels(items: list, grid: VoxelGrid, samples, planes=None,
+                        share: float = 0.6) -> list:
+    """One panel that box growth left in two: where a coplanar neighbour ends (a door
+    standing open in the plane of a side, a front flush with a side), the layers of the
+    plane are only partly filled, growth stops there and the panel comes out as two boxes
+    with a thin band between them.  Two panels of one kind and thickness, with the same
+    extent along one side of the plane, end to end across at most two voxels of filled
+    band, are one panel unless the mesh has a seam between them (two doors one above
+    the other: their end faces cross the panel there)."""
+    if samples is None:
+        return items
+    pitch = grid.pitch_mm
+    filled = np.asarray(grid.filled)
+    slack = (0.25 if planes is not None else 0.5) * pitch
+
+    def joint(a, b):
+        """The axis and voxel position where b continues a, or None."""
+        t = a.axis
+        if (a.kind != b.kind or a.kind not in ("h", "v", "f") or a.shape != "box"
+                or b.shape != "box" or b.axis != t):
+            return None
+        if abs(a.lo[t] - b.lo[t]) > 1 or abs(a.hi[t] - b.hi[t]) > 1:
+            return None
+        for u in range(3):
+            if u == t:
+                continue
+            w = 3 - t - u
+            if abs(a.lo[w] - b.lo[w]) > 1 or abs(a.hi[w] - b.hi[w]) > 1:
+                continue
+            first, second = (a, b) if a.lo[u] <= b.lo[u] else (b, a)
+            gap = second.lo[u] - first.hi[u]
+            if not 0 <= gap <= 2:
+                continue
+            if gap > 0:
+                lo = [min(a.lo[k], b.lo[k]) for k in range(3)]
+                hi = [max(a.hi[k], b.hi[k]) for k in range(3)]
+                lo[u], hi[u] = first.hi[u], second.lo[u]
+                band = filled[tuple(slice(x, y) for x, y in zip(lo, hi))]
+                if band.mean() < 0.5:
+                    continue
+            return u, 0.5 * (first.hi[u] + second.lo[u])
+        return None
+
+    out = list(items)
+    changed = True
+    while changed:
+        changed = False
+        for i in range(len(out)):
+            for k in range(i + 1, len(out)):
+                a, b = out[i], out[k]
+                got = joint(a, b)
+                if got is None:
+                    continue
+                u, at = got
+                lo = tuple(min(x, y) for x, y in zip(a.lo, b.lo))
+                hi = tuple(max(x, y) for x, y in zip(a.hi, b.hi))
+                # a window across the junction, for the mesh's seam
+                wlo, whi = list(lo), list(hi)
+                wlo[u] = max(lo[u], int(np.floor(at - 4)))
+                whi[u] = min(hi[u], int(np.ceil(at + 4)))
+                mlo, mhi = grid.to_mm(np.array(wlo)), grid.to_mm(np.array(whi))
+                boxes = [_mm_box(q, grid, planes) for q in out
+                         if q is not a and q is not b and q.kind in ("h", "v", "f", "leg", "pole")]
+                seam = _best_seam(samples, mlo, mhi, a.axis, boxes, pitch, slack, share, axes=(u,))
+                x_at = grid.to_mm(np.array([at] * 3, dtype=float))[u]
+                if seam is not None and abs(seam[2] - x_at) <= 1.5 * pitch:
+                    continue
+                sl = tuple(slice(int(x), int(y)) for x, y in zip(lo, hi))
+                vox = int(filled[sl].sum())
+                vol = int(np.prod(np.subtract(hi, lo)))
+                out[i] = replace(a, lo=lo, hi=hi, voxels=vox, fill=round(vox / max(1, vol), 4),
+                                 surface_only=a.surface_only and b.surface_only)
+                del out[k]
+                changed = True
+                break
+            if changed:
+                break
     return out
 
 

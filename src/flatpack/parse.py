@@ -679,7 +679,10 @@ class Tracer:
             side = lit[0]
             ax = {"left": 0, "right": 0, "front": 1, "back": 1, "below": 2, "above": 2}[side]
             node = a[0]
-            others = [n for n in st.nodes.values() if n.nid != node.nid and not n.generated]
+            # a twin beside it, as far out (two doors standing open, or one of them already
+            # reduced to a front), does not hide it
+            others = [n for n in st.nodes.values() if n.nid != node.nid and not n.generated
+                      and not g.level(n, node, ax)]
             if not others:
                 return False
             if side in ("left", "front", "below"):
