@@ -81,9 +81,11 @@ def expected_count(kit, t) -> int:
     """What the kit implies, counted here independently of the page model."""
     lay = t.layout
     groups = {}
+    def mm(v):  # parts are the same part to a hundredth of a millimetre
+        return tuple(round(x, 2) for x in v)
     for p in kit.parts:
-        key = (p.shape, p.size_mm, p.cut_size_mm, p.material, tuple(sorted(p.edge_banding)),
-               tuple(sorted((h.face, h.position_mm, h.diameter_mm, h.depth_mm) for h in p.holes)))
+        key = (p.shape, mm(p.size_mm), mm(p.cut_size_mm), p.material, tuple(sorted(p.edge_banding)),
+               tuple(sorted((h.face, mm(h.position_mm), h.diameter_mm, h.depth_mm) for h in p.holes)))
         groups[key] = groups.get(key, 0) + 1
     drilled = [p for p in kit.parts if p.holes and p.supply in lay.drilling_supplies]
     return (1 + math.ceil(len(groups) / lay.parts_per_page)

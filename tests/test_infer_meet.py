@@ -23,6 +23,28 @@ def box(key, name, lo, hi, **kw):
     return Draft(key=key, name=name, role=name, lo=np.array(lo, float), hi=np.array(hi, float), **kw)
 
 
+def _surface_top_on_legs(leg_top):
+    top = box("p1", "tabletop", (-400, -400, 411), (400, 400, 411.7), surface_only=True,
+              thickness_mm=25.0, supply="sheet", thin_axis=2)
+    legs = [box(f"p{i}", "leg", (x, y, 0), (x + 50, y + 50, leg_top), supply="solid",
+                section_mm=(50.0, 50.0), thin_axis=2)
+            for i, (x, y) in enumerate([(-300, -300), (250, -300), (-300, 250), (250, 250)], start=2)]
+    return top, legs
+
+
+def test_a_top_modelled_as_its_upper_face_grows_down_to_the_legs_ending_under_it():
+    # the legs end 11 mm under the surface: the surface is the top's upper face
+    top, legs = _surface_top_on_legs(400.0)
+    fit([top] + legs, [], pitch=5.0, diags=[])
+    assert abs(top.hi[2] - 411.7) < 0.5 and abs(top.size[2] - 25.0) < 1e-6
+    # legs that reach the surface: it is the face the parts end at, the top grows up
+    # from it; so too over legs far below (a frame between them, not modelled)
+    for leg_top in (411.0, 300.0):
+        top, legs = _surface_top_on_legs(leg_top)
+        fit([top] + legs, [], pitch=5.0, diags=[])
+        assert top.hi[2] > 430.0 and abs(top.size[2] - 25.0) < 1e-6
+
+
 def test_a_leg_short_of_the_top_is_lengthened_and_joined():
     top = box("p1", "tabletop", (-500, -300, 706), (500, 300, 730))
     leg = box("p2", "leg", (-480, -280, 0), (-440, -240, 700))

@@ -249,3 +249,62 @@ def test_a_leg_is_not_a_trim_of_the_top():
     g = load_grammar(GRAMMAR_DIR / "table-3d.toml")
     res = P.parse_graph(g, graph, _budget())
     assert res.ok and {res.labels[k] for k in (2, 3, 4, 5)} == {"leg"}
+
+
+def _thin(graph, ids, fill=0.05):
+    """The graph with the given primitives thinly filled (curved pieces in their boxes)."""
+    from dataclasses import replace
+    items = tuple(replace(p, fill=fill, voxels=max(1, int(fill * p.voxels))) if p.id in ids else p
+                  for p in graph.primitives.items)
+    return replace(graph, primitives=replace(graph.primitives, items=items))
+
+
+def test_pieces_bound_to_a_part_by_their_shape_join_it_whatever_their_size():
+    # a round-top table whose legs stand off the floor on bent feet (thin blocks) with two
+    # pads each, a turned bulb on one leg, and a rim under the top that the legs meet
+    legs = [(4, 4), (53, 4), (4, 53), (53, 53)]
+    boxes = [("h", (0, 0, 40), (60, 60, 42))]
+    boxes += [("leg", (x, y, 8), (x + 3, y + 3, 40)) for x, y in legs]  # 2-5
+    boxes += [("block", (x - 3, y - 3, 1), (x + 6, y + 6, 8)) for x, y in legs]  # 6-9 feet
+    boxes += [("block", (x - 3, y - 3, 0), (x + 1, y + 6, 1)) for x, y in legs]  # 10-13 pads
+    boxes += [("block", (x + 1, y - 3, 0), (x + 6, y + 6, 1)) for x, y in legs]  # 14-17
+    boxes += [("block", (3, 3, 20), (8, 8, 24))]  # 18 the bulb of leg 2
+    boxes += [("block", (2, 2, 38), (30, 30, 40))]  # 19 a quarter of the rim
+    graph = _thin(graph_from_boxes(boxes).main, {6, 7, 8, 9, 19})
+    att = P.attachments(graph)
+    assert all(att.get(f) == leg for f, leg in zip((6, 7, 8, 9), (2, 3, 4, 5))), att
+    assert all(att.get(p) == leg for p, leg in zip((10, 11, 12, 13, 14, 15, 16, 17), (2, 3, 4, 5) * 2))
+    assert att.get(18) == 2 and att.get(19) == 1
+    g = load_grammar(GRAMMAR_DIR / "table-3d.toml")
+    res = P.parse_graph(g, graph, _budget())
+    assert res.ok, res.reason
+    assert {res.labels[k] for k in (2, 3, 4, 5)} == {"leg"} and res.labels[1] == "tabletop"
+    # a thinly filled block between two legs is held by both: no trim of either
+    boxes += [("block", (7, 4, 12), (53, 7, 30))]  # 20 a brace
+    graph = _thin(graph_from_boxes(boxes).main, {6, 7, 8, 9, 19, 20})
+    assert 20 not in P.attachments(graph)
+
+
+def test_a_diagonal_brace_between_two_legs_is_a_stretcher():
+    # a tall narrow table: the X-brace's box is taller than it is wide, and it bridges the
+    # legs across its width
+    boxes = [("h", (0, 0, 60), (30, 20, 62)),
+             ("leg", (2, 2, 0), (4, 4, 60)), ("leg", (26, 2, 0), (28, 4, 60)),
+             ("leg", (2, 16, 0), (4, 18, 60)), ("leg", (26, 16, 0), (28, 18, 60)),
+             ("block", (4, 2, 5), (26, 4, 55)), ("block", (4, 16, 5), (26, 18, 55))]
+    graph = _thin(graph_from_boxes(boxes).main, {6, 7})
+    g = load_grammar(GRAMMAR_DIR / "table-3d.toml")
+    res = P.parse_graph(g, graph, _budget())
+    assert res.ok, res.reason
+    assert res.labels[6] == res.labels[7] == "stretcher"
+
+
+def test_legs_at_the_four_compass_points_pair_across_both_axes():
+    boxes = [("h", (0, 0, 40), (60, 60, 42)),
+             ("leg", (2, 28, 0), (5, 32, 40)), ("leg", (55, 28, 0), (58, 32, 40)),
+             ("leg", (28, 2, 0), (32, 5, 40)), ("leg", (28, 55, 0), (32, 58, 40))]
+    g = load_grammar(GRAMMAR_DIR / "table-3d.toml")
+    res = P.parse_graph(g, graph_from_boxes(boxes).main, _budget())
+    assert res.ok, res.reason
+    assert {res.labels[k] for k in (2, 3, 4, 5)} == {"leg"}
+    assert "t6b" in res.derivation and "t6" in res.derivation

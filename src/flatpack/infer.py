@@ -38,6 +38,7 @@ from .config import Config
 from .constants import TOL
 from .errors import FabricationError, InputError, ParseError
 from .solve import BoxSystem
+from .parse import TRIM as PARSE_TRIM
 from .verify import gap_between
 
 log = logging.getLogger(__name__)
@@ -656,6 +657,30 @@ def raise_onto_bought_supports(drafts: list[Draft], tol: float, diags: list) -> 
                              f"{supports[0].name}s than in the model"})
 
 
+def _stands_off(d: Draft, drafts: list[Draft], t: int, outer_high: bool, tol: float) -> bool:
+    """Do the parts behind a surface-only panel all end short of it, by more than a voxel
+    and no more than about a stock thickness?
+    Then the surface is the panel's outer face and its thickness fills that gap (a table top
+    modelled as its upper face, the legs ending under it), instead of growing outwards."""
+    if d.thickness_mm <= 0:
+        return False
+    other = [k for k in range(3) if k != t]
+    near = None
+    for e in drafts:
+        if e is d or e.name == PARSE_TRIM:
+            continue
+        if any(min(e.hi[k], d.hi[k]) - max(e.lo[k], d.lo[k]) <= 0 for k in other):
+            continue
+        face = float(e.hi[t]) if outer_high else float(e.lo[t])
+        behind = face <= d.lo[t] + tol if outer_high else face >= d.hi[t] - tol
+        if behind:
+            near = face if near is None else (max(near, face) if outer_high else min(near, face))
+    if near is None:
+        return False
+    gap = float(d.lo[t]) - near if outer_high else near - float(d.hi[t])
+    return tol < gap <= 1.5 * d.thickness_mm + tol
+
+
 def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list,
         exact=None) -> None:
     """Solve the face equalities (see ``solve``) and write the boxes back.
@@ -690,6 +715,8 @@ def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list,
                 if abs(d.hi[t] - hi_all[t]) > tol and abs(d.lo[t] - lo_all[t]) > tol:
                     outer_high = d.centre[t] > (lo_all[t] + hi_all[t]) / 2
                 keep = (not outer_high) if d.surface_only else outer_high
+                if d.surface_only and _stands_off(d, drafts, t, outer_high, tol):
+                    keep = outer_high
                 sys.trust(i, keep, t, 20.0)
                 sys.trust(i, not keep, t, 0.05)
         elif d.section_mm and d.name == "wheel":

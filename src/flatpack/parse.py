@@ -647,11 +647,11 @@ class Tracer:
             node = a[0]
             if node.generated:
                 return True
-            ext = [node.hi[k] - node.lo[k] for k in range(3)]
-            ax = max(range(3), key=lambda k: ext[k])
+            # along its length, or across the box of a diagonal brace between two legs
             sym_ok = self._sym_test(lit[0])
-            cs = [n.c[ax] for n in self.neighbours(st, node) if sym_ok(n)]
-            return bool(cs) and max(cs) - min(cs) >= 0.5 * ext[ax]
+            ends = [n for n in self.neighbours(st, node) if sym_ok(n)]
+            return any(max(n.c[k] for n in ends) - min(n.c[k] for n in ends)
+                       >= 0.5 * (node.hi[k] - node.lo[k]) > 0 for k in range(3)) if ends else False
         if name == "stands_on":
             # a neighbour below, much longer than a is thick across some horizontal axis:
             # a rail or a shelf it stands on, not a foot the size of its own end
@@ -1116,37 +1116,62 @@ def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
     root = {p.id: p.id for p in prims.items}
     total = sum(p.voxels for p in prims.items)
 
-    def host_of(x):
-        hs = {root[q] for q in nb[x]} - {x}
-        if len(hs) > 1:
-            hs = {q for q in hs if by_id[q].fill >= 0.25 or by_id[q].kind != "block"}
-        return max(hs, key=lambda q: (size[q][0], -q)) if hs else None
-
     def fragment(q, hosts_ok):
         """q is another tiny piece (a fragment of the same trim, a piece of a face frame)."""
         return size[q][0] <= tiny * total
-    order = sorted(by_id, key=lambda q: (size[q][0], q))
-    for pid in order:
-        if candidates is not None and pid not in candidates:
-            continue
-        if candidates is None and size[pid][0] > tiny * total:
-            continue
-        hosts = {root[q] for q in nb[pid]} - {pid}
-        # a thinly filled block (a diagonal brace, a curved rim in its bounding box)
-        # holds only a piece that touches nothing else: its box says little
-        if len(hosts) > 1:
-            hosts = {q for q in hosts if by_id[q].fill >= 0.25 or by_id[q].kind != "block"}
-        if not hosts:
-            continue
-        host = max(hosts, key=lambda q: (size[q][0], -q))
-        if not small(pid, host):
-            continue
-        # a part it touches that is not small beside it holds it as much as the host
-        # does (a rail between two legs is no trim of either); other small pieces
-        # beside it are fragments of the same trim
-        if candidates is None and not all(small(pid, q) or fragment(q, {host, pid})
-                                          for q in hosts if q != host):
-            continue
+    def dangling(q):
+        """Pieces hanging on q alone: neighbours of q that touch nothing but q and each
+        other (the two halves of a foot pad under a bent leg end)."""
+        cand = {root[x] for x in nb[q]} - {q}
+        out_d = set(cand)
+        changed = True
+        while changed:
+            changed = False
+            for x in list(out_d):
+                if not ({root[y] for y in nb[x]} - {x} <= out_d | {q}):
+                    out_d.discard(x)
+                    changed = True
+        return out_d
+
+    def bound_to(q):
+        """The part q is bound to by its shape, whatever else it touches, and the pieces
+        hanging on q that go with it; or None:
+        - the leg or pole that is q's only neighbour, when q lies within its length and
+          section (a leg's mounting block, a ferrule, the bulb of a turned leg), at most
+          half its size;
+        - for a thinly filled block (a curved piece in its bounding box): its only
+          neighbour, pieces hanging on it aside (the bent foot of a leg, with its pad),
+          or a panel or disc it lies flat against, within its outline (the rim under a
+          round top, which the legs meet); at most the part's size."""
+        p = by_id[q]
+        hosts = {root[x] for x in nb[q]} - {q}
+        thin = p.kind == "block" and p.fill < 0.25
+        if len(hosts) == 1:
+            h = by_id[next(iter(hosts))]
+            if h.kind in ("leg", "pole") and size[q][0] <= 0.5 * size[h.id][0]:
+                ax = int(np.argmax(np.subtract(h.hi, h.lo)))
+                if all(p.lo[k] >= h.lo[k] - g and p.hi[k] <= h.hi[k] + g
+                       for k in range(3) for g in [1 if k == ax else max(1, 0.25 * (h.hi[k] - h.lo[k]))]):
+                    return h.id, set()
+        if not thin:
+            return None
+        hang = dangling(q)
+        held = hosts - hang
+        mass = size[q][0] + sum(size[x][0] for x in hang)
+        if len(held) == 1:
+            h = next(iter(held))
+            return (h, hang) if mass <= size[h][0] else None
+        for hid in sorted(hosts, key=lambda x: (-size[x][0], x)):
+            h = by_id[hid]
+            if h.kind not in ("h", "disc"):
+                continue
+            span = min(h.hi[0] - h.lo[0], h.hi[1] - h.lo[1])
+            if (all(p.lo[k] >= h.lo[k] - 1 and p.hi[k] <= h.hi[k] + 1 for k in (0, 1))
+                    and p.hi[2] - p.lo[2] <= 0.1 * span and size[q][0] <= size[hid][0]):
+                return hid, set()
+        return None
+
+    def attach_to(pid, host):
         out[pid] = host
         for q, r in root.items():
             if r == pid:
@@ -1156,6 +1181,41 @@ def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
             if q != host:
                 nb[host].add(q)
                 nb[q].add(host)
+
+    order = sorted(by_id, key=lambda q: (size[q][0], q))
+    for pid in order:
+        if candidates is not None and pid not in candidates:
+            continue
+        bound = bound_to(pid) if candidates is None else None
+        if bound is not None:
+            for x in sorted(bound[1]):
+                attach_to(x, pid)
+            attach_to(pid, bound[0])
+            continue
+        if candidates is None and size[pid][0] > tiny * total:
+            continue
+        hosts = {root[q] for q in nb[pid]} - {pid}
+        # a thinly filled block (a diagonal brace, a curved rim in its bounding box)
+        # holds only a piece that touches nothing else: its box says little
+        if len(hosts) > 1:
+            hosts = {q for q in hosts if by_id[q].fill >= 0.25 or by_id[q].kind != "block"} or hosts
+        if not hosts:
+            continue
+        host = max(hosts, key=lambda q: (size[q][0], -q))
+        if not small(pid, host):
+            continue
+        # a part it touches that is not small beside it holds it as much as the host
+        # does (a rail between two legs is no trim of either); other small pieces
+        # beside it are fragments of the same trim, and so, on a leg, are pieces small
+        # beside the leg and fixed to it (the plates of a leg's mounting, around its
+        # bracket)
+        stick = by_id[host].kind in ("leg", "pole")
+        if candidates is None and not all(
+                small(pid, q) or fragment(q, {host, pid})
+                or (stick and small(q, host) and host in {root[y] for y in nb[q]})
+                for q in hosts if q != host):
+            continue
+        attach_to(pid, host)
     if candidates is None:
         # a small piece the mesh leaves floating apart from the piece (an ornament, a knob
         # not quite touching): a tiny component of the contact graph joins the nearest part
