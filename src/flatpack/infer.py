@@ -37,8 +37,8 @@ from .catalog import CATALOG_DIR
 from .config import Config
 from .constants import TOL
 from .errors import FabricationError, InputError, ParseError
-from .solve import BoxSystem
 from .parse import TRIM as PARSE_TRIM
+from .solve import BoxSystem
 from .verify import gap_between
 
 log = logging.getLogger(__name__)
