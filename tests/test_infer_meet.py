@@ -16,6 +16,7 @@ from flatpack.infer import (
     joints_from_parse,
     overlay_inset_backs,
     remove_overlaps,
+    shape_curved_trims,
 )
 
 
@@ -216,3 +217,39 @@ def test_verify_names_what_would_not_go_together():
     assert not r["ok"] and r["degenerate_parts"] == [flat.id] and r["islands"]
     line = problems(r)
     assert "parts of no thickness" in line and "joined to nothing" in line and flat.id in line
+
+
+def test_a_curved_trim_is_shaped_into_its_leg_with_the_pads_under_it():
+    # a leg standing off the floor on a bent foot (a thinly filled block) with a pad under
+    # it; a solid cap on the leg's side stays a trim of its own
+    leg = box("p2", "leg", (0, 0, 100), (40, 40, 700), primitives=(2,))
+    foot = box("p3", "trim", (-60, -60, 12), (40, 40, 100), primitives=(3,))
+    pad = box("p4", "trim", (-70, -70, 0), (-30, -30, 12), primitives=(4,))
+    cap = box("p5", "trim", (40, 0, 600), (50, 40, 700), primitives=(5,))
+    top = box("p1", "tabletop", (-300, -300, 700), (300, 300, 725), primitives=(1,))
+    fills = {1: 1.0, 2: 1.0, 3: 0.1, 4: 0.8, 5: 0.9}
+
+    class Prims:
+        def by_id(self, pid):
+            return type("Prim", (), {"fill": fills[pid]})()
+
+    class Analysis:
+        parse = type("Parse", (), {"joints": [[3, 2, "attachment"], [4, 2, "attachment"],
+                                              [5, 2, "attachment"], [2, 1, "default"]],
+                                   "graph": type("G", (), {"primitives": Prims()})()})()
+    diags = []
+    left = shape_curved_trims([top, leg, foot, pad, cap], Analysis, tol=7.5, diags=diags)
+    assert [d.key for d in left] == ["p1", "p2", "p5"]
+    assert leg.lo[2] == 0 and leg.hi[2] == 700 and leg.lo[0] == 0  # along its length only
+    assert [d["code"] for d in diags] == ["I131"] and set(diags[0]["parts"]) == {"p2", "p3", "p4"}
+
+
+def test_a_sliver_of_contact_does_not_hold_a_part():
+    # a bracket touching a leg along 5 mm of its corner is joined to nothing by that: it
+    # is joined to the plate above it, which it meets face to face
+    leg = box("p2", "leg", (-97, -97, 0), (-57, -57, 423))
+    plate = box("p3", "trim", (-140, -140, 423), (-72, -72, 428))
+    block = box("p4", "trim", (-117, -117, 399), (-92, -92, 423))
+    joints = [Joint("p4", "p2", 0, -1, "attachment"), Joint("p3", "p2", 2, 1, "default")]
+    join_islands([leg, plate, block], joints, tol=7.5, diags=[])
+    assert ("p4", "p3") in {(j.a, j.b) for j in joints} or ("p3", "p4") in {(j.a, j.b) for j in joints}

@@ -172,6 +172,44 @@ def make_drafts(analysis) -> list[Draft]:
     return drafts
 
 
+CURVED_FILL = 0.25  # a block filling less of its box is a curved piece (lex: thin-filled)
+
+
+def shape_curved_trims(drafts: list[Draft], analysis, tol: float, diags: list) -> list[Draft]:
+    """A trim that is a thinly filled block (a curved piece in its bounding box: the bent
+    end of a leg, a quarter of the rim under a round top) is no block a workshop could cut:
+    its box is mostly air, and two such boxes run into each other.  It is shaped into the
+    part it belongs to instead: the part reaches over it along its length (a leg down
+    through its bent foot to the floor), and trims that touch nothing else but it (the pads
+    under that foot) go with it.  Returns the drafts left."""
+    parse = analysis.parse
+    prims = parse.graph.primitives
+    host_of = {a: b for a, b, src in parse.joints if src == "attachment"}
+    by_prim = {d.primitives[0]: d for d in drafts if d.primitives}
+    curved = [pid for pid, d in sorted(by_prim.items())
+              if d.name == PARSE_TRIM and prims.by_id(pid).fill < CURVED_FILL
+              and host_of.get(pid) in by_prim]
+    if not curved:
+        return drafts
+    gone: set = set()
+    for pid in curved:
+        d, h = by_prim[pid], by_prim[host_of[pid]]
+        pieces = [d] + [e for e in drafts if e.name == PARSE_TRIM and e is not d
+                        and host_of.get(e.primitives[0] if e.primitives else None) == host_of[pid]
+                        and _touch(e, d, tol) and not _touch(e, h, tol)
+                        and not any(_touch(e, f, tol) for f in drafts
+                                    if f is not d and f is not e and f.name != PARSE_TRIM)]
+        ax = int(np.argmax(h.size))
+        for e in pieces:
+            h.lo[ax] = min(h.lo[ax], e.lo[ax])
+            h.hi[ax] = max(h.hi[ax], e.hi[ax])
+            gone.add(e.key)
+        _diag(diags, "I131", f"{', '.join(e.key for e in pieces)} (a curved piece, {prims.by_id(pid).fill:.0%} "
+                             f"of its box filled) shaped into {h.key} ({h.name}), which reaches over it",
+              [e.key for e in pieces] + [h.key])
+    return [d for d in drafts if d.key not in gone]
+
+
 # ---------------------------------------------------------------- fronts
 
 def _knn_front(height, width, k=5):
@@ -543,6 +581,7 @@ def close_support_gaps(drafts: list[Draft], joints: list[Joint], pitch: float,
                                  f"{e.key} ({e.name}), which it stopped short of", (d.key, e.key))
 
 
+MIN_CONTACT_MM = 10.0  # an 8 mm dowel with a millimetre of wall either side
 UNGLUED = ("door", "drawer", "handle", "wheel", "slide", "drawer-side", "drawer-back",
            "drawer-bottom")  # hinged, sliding or screwed on: never doweled to a neighbour
 
@@ -586,7 +625,22 @@ def join_islands(drafts: list[Draft], joints: list[Joint], tol: float, diags: li
             k = comp[k]
         return k
 
+    by = {d.key: d for d in drafts}
+
+    def holds(x, y, axis):
+        """Is the contact large enough for a connector: not a corner, not a sliver
+        narrower than a dowel with its walls?"""
+        area = _contact_area(x, y, axis, tol)
+        smaller = min(float(np.prod(np.delete(d.size, axis))) for d in (x, y))
+        o = [k for k in range(3) if k != axis]
+        narrow = float(np.min(np.minimum(x.hi[o], y.hi[o]) - np.maximum(x.lo[o], y.lo[o])))
+        return area >= max(100.0, 0.1 * smaller) and narrow >= MIN_CONTACT_MM
+
     for j in joints:
+        # a joint across a sliver of contact (a bracket touching a leg along its corner)
+        # takes no connector: it does not hold the part
+        if j.a in by and j.b in by and not holds(by[j.a], by[j.b], j.axis):
+            continue
         comp[find(j.a)] = find(j.b)
     while True:
         best = None
@@ -599,8 +653,7 @@ def join_islands(drafts: list[Draft], joints: list[Joint], tol: float, diags: li
                     if c is None:
                         continue
                     area = _contact_area(x, y, c[0], tol)
-                    smaller = min(float(np.prod(np.delete(d.size, c[0]))) for d in (x, y))
-                    if area >= max(100.0, 0.1 * smaller) and (best is None or area > best[0]):
+                    if holds(x, y, c[0]) and (best is None or area > best[0]):
                         best = (area, x, y, c)
         if best is None:
             break
@@ -1111,11 +1164,11 @@ def infer(analysis, config: Config, material: str | None = None) -> SizedKit:
         from .errors import UsageError
         raise UsageError(f"--material {material!r}: not a material of the config "
                          f"({', '.join(sorted(config.materials))})")
-    drafts = make_drafts(analysis)
+    tol = 1.5 * pitch
+    drafts = shape_curved_trims(make_drafts(analysis), analysis, tol, diags)
     close_open_doors(drafts, diags)
     classify_fronts(drafts, diags)
     assign_materials(drafts, config, object_type, diags, material)
-    tol = 1.5 * pitch
     joints = joints_from_parse(drafts, analysis, tol)
     overlay_inset_backs(drafts, joints, tol, diags)
     close_support_gaps(drafts, joints, pitch, diags)
@@ -1157,7 +1210,7 @@ def _steps(parse, drafts: list[Draft]) -> list[list[str]]:
     gen_map = {c["key"]: d.key for c, d in zip(parse.completed, mirrored)}
     steps = []
     for s in parse.steps:
-        keys = [key_of[k] if isinstance(k, int) else gen_map.get(k) for k in s]
+        keys = [key_of.get(k) if isinstance(k, int) else gen_map.get(k) for k in s]
         keys = [k for k in keys if k]
         if keys:
             steps.append(keys)
