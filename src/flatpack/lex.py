@@ -325,6 +325,27 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
                       filled_voxels=total, notes=tuple(notes))
 
 
+def merge_pairs(items: list, merged) -> list:
+    """Merge pairs until none is left: ``merged(a, b, current)`` is the one item the two
+    make, or None (``current``: the items as they are now).  The first pair found merges
+    first, and the search starts again."""
+    out = list(items)
+    changed = True
+    while changed:
+        changed = False
+        for i in range(len(out)):
+            for k in range(i + 1, len(out)):
+                m = merged(out[i], out[k], out)
+                if m is not None:
+                    out[i] = m
+                    del out[k]
+                    changed = True
+                    break
+            if changed:
+                break
+    return out
+
+
 def join_top_boards(items: list) -> tuple[list, int]:
     """The top of a piece modelled as several boards (a framed or lipped table top, breadboard
     ends, a top of tiles) is one panel: horizontal panels at the very top of the piece, of
@@ -347,29 +368,21 @@ def join_top_boards(items: list) -> tuple[list, int]:
                 return u
         return None
 
-    out = list(items)
-    joins = 0
-    changed = True
-    while changed:
-        changed = False
-        for i in range(len(out)):
-            for k in range(i + 1, len(out)):
-                if joinable(out[i], out[k]) is None:
-                    continue
-                a, b = out[i], out[k]
-                lo = tuple(min(x, y) for x, y in zip(a.lo, b.lo))
-                hi = tuple(max(x, y) for x, y in zip(a.hi, b.hi))
-                vox = a.voxels + b.voxels
-                vol = float(np.prod(np.subtract(hi, lo)))
-                out[i] = replace(a, lo=lo, hi=hi, voxels=vox, fill=round(vox / max(vol, 1.0), 4),
-                                 surface_only=a.surface_only and b.surface_only)
-                del out[k]
-                joins += 1
-                changed = True
-                break
-            if changed:
-                break
-    return out, joins
+    joins = [0]
+
+    def merged(a, b, _current):
+        if joinable(a, b) is None:
+            return None
+        lo = tuple(min(x, y) for x, y in zip(a.lo, b.lo))
+        hi = tuple(max(x, y) for x, y in zip(a.hi, b.hi))
+        vox = a.voxels + b.voxels
+        vol = float(np.prod(np.subtract(hi, lo)))
+        joins[0] += 1
+        return replace(a, lo=lo, hi=hi, voxels=vox, fill=round(vox / max(vol, 1.0), 4),
+                       surface_only=a.surface_only and b.surface_only)
+
+    out = merge_pairs(items, merged)
+    return out, joins[0]
 
 
 def _seam_points(mesh, pitch: float):
@@ -705,40 +718,31 @@ def join_stacked_panels(items: list, grid: VoxelGrid, samples, planes=None,
             return u, 0.5 * (first.hi[u] + second.lo[u])
         return None
 
-    out = list(items)
-    changed = True
-    while changed:
-        changed = False
-        for i in range(len(out)):
-            for k in range(i + 1, len(out)):
-                a, b = out[i], out[k]
-                got = joint(a, b)
-                if got is None:
-                    continue
-                u, at = got
-                lo = tuple(min(x, y) for x, y in zip(a.lo, b.lo))
-                hi = tuple(max(x, y) for x, y in zip(a.hi, b.hi))
-                # a window across the junction, for the mesh's seam
-                wlo, whi = list(lo), list(hi)
-                wlo[u] = max(lo[u], int(np.floor(at - 4)))
-                whi[u] = min(hi[u], int(np.ceil(at + 4)))
-                mlo, mhi = grid.to_mm(np.array(wlo)), grid.to_mm(np.array(whi))
-                boxes = [_mm_box(q, grid, planes) for q in out
-                         if q is not a and q is not b and q.kind in ("h", "v", "f", "leg", "pole")]
-                seam = _best_seam(samples, mlo, mhi, a.axis, boxes, pitch, slack, share, axes=(u,))
-                x_at = grid.to_mm(np.array([at] * 3, dtype=float))[u]
-                if seam is not None and abs(seam[2] - x_at) <= 1.5 * pitch:
-                    continue
-                sl = tuple(slice(int(x), int(y)) for x, y in zip(lo, hi))
-                vox = int(filled[sl].sum())
-                vol = int(np.prod(np.subtract(hi, lo)))
-                out[i] = replace(a, lo=lo, hi=hi, voxels=vox, fill=round(vox / max(1, vol), 4),
-                                 surface_only=a.surface_only and b.surface_only)
-                del out[k]
-                changed = True
-                break
-            if changed:
-                break
+    def merged(a, b, current):
+        got = joint(a, b)
+        if got is None:
+            return None
+        u, at = got
+        lo = tuple(min(x, y) for x, y in zip(a.lo, b.lo))
+        hi = tuple(max(x, y) for x, y in zip(a.hi, b.hi))
+        # a window across the junction, for the mesh's seam
+        wlo, whi = list(lo), list(hi)
+        wlo[u] = max(lo[u], int(np.floor(at - 4)))
+        whi[u] = min(hi[u], int(np.ceil(at + 4)))
+        mlo, mhi = grid.to_mm(np.array(wlo)), grid.to_mm(np.array(whi))
+        boxes = [_mm_box(q, grid, planes) for q in current
+                 if q is not a and q is not b and q.kind in ("h", "v", "f", "leg", "pole")]
+        seam = _best_seam(samples, mlo, mhi, a.axis, boxes, pitch, slack, share, axes=(u,))
+        x_at = grid.to_mm(np.array([at] * 3, dtype=float))[u]
+        if seam is not None and abs(seam[2] - x_at) <= 1.5 * pitch:
+            return None
+        sl = tuple(slice(int(x), int(y)) for x, y in zip(lo, hi))
+        vox = int(filled[sl].sum())
+        vol = int(np.prod(np.subtract(hi, lo)))
+        return replace(a, lo=lo, hi=hi, voxels=vox, fill=round(vox / max(1, vol), 4),
+                       surface_only=a.surface_only and b.surface_only)
+
+    out = merge_pairs(items, merged)
     return out
 
 
@@ -1008,75 +1012,58 @@ def merge_overlapping(chosen, integral: Integral, overlap: float = 0.25, fill: f
     ranges overlap by most of the thinner), overlap across it by at least ``overlap`` of
     the smaller, and the box of both is filled at least ``fill`` times as well as the
     two were (so two doors side by side, which do not overlap, stay two)."""
-    out = [(np.array(lo), np.array(hi), val, n) for lo, hi, val, n in chosen]
-    changed = True
-    while changed:
-        changed = False
-        for i in range(len(out)):
-            for j in range(i + 1, len(out)):
-                alo, ahi, av, an = out[i]
-                blo, bhi, bv, bn = out[j]
-                ta, tb = _panel_axis(alo, ahi), _panel_axis(blo, bhi)
-                if ta is None or ta != tb:
-                    continue
-                t = ta
-                thick = min(ahi[t] - alo[t], bhi[t] - blo[t])
-                if min(ahi[t], bhi[t]) - max(alo[t], blo[t]) < max(1, 0.8 * thick):
-                    continue
-                o = [k for k in range(3) if k != t]
-                ov = [min(ahi[k], bhi[k]) - max(alo[k], blo[k]) for k in o]
-                if min(ov) <= 0:
-                    continue
-                small = min(np.prod([ahi[k] - alo[k] for k in o]), np.prod([bhi[k] - blo[k] for k in o]))
-                if ov[0] * ov[1] < overlap * small:
-                    continue
-                nlo, nhi = np.minimum(alo, blo), np.maximum(ahi, bhi)
-                n_new = int(integral.count(nlo[None], nhi[None])[0])
-                vol = float(np.prod(nhi - nlo))
-                fa = an / max(1.0, float(np.prod(ahi - alo)))
-                fb = bn / max(1.0, float(np.prod(bhi - blo)))
-                if n_new / vol < fill * min(fa, fb):
-                    continue
-                out[i] = (nlo, nhi, av if an >= bn else bv, n_new)
-                del out[j]
-                changed = True
-                break
-            if changed:
-                break
+    def merged(a, b, _current):
+        alo, ahi, av, an = a
+        blo, bhi, bv, bn = b
+        ta, tb = _panel_axis(alo, ahi), _panel_axis(blo, bhi)
+        if ta is None or ta != tb:
+            return None
+        t = ta
+        thick = min(ahi[t] - alo[t], bhi[t] - blo[t])
+        if min(ahi[t], bhi[t]) - max(alo[t], blo[t]) < max(1, 0.8 * thick):
+            return None
+        o = [k for k in range(3) if k != t]
+        ov = [min(ahi[k], bhi[k]) - max(alo[k], blo[k]) for k in o]
+        if min(ov) <= 0:
+            return None
+        small = min(np.prod([ahi[k] - alo[k] for k in o]), np.prod([bhi[k] - blo[k] for k in o]))
+        if ov[0] * ov[1] < overlap * small:
+            return None
+        nlo, nhi = np.minimum(alo, blo), np.maximum(ahi, bhi)
+        n_new = int(integral.count(nlo[None], nhi[None])[0])
+        vol = float(np.prod(nhi - nlo))
+        fa = an / max(1.0, float(np.prod(ahi - alo)))
+        fb = bn / max(1.0, float(np.prod(bhi - blo)))
+        if n_new / vol < fill * min(fa, fb):
+            return None
+        return (nlo, nhi, av if an >= bn else bv, n_new)
+
+    out = merge_pairs([(np.array(lo), np.array(hi), val, n) for lo, hi, val, n in chosen], merged)
     return out
 
 
 def _merge_twins(chosen, filled, panel_max):
     """Merge two parallel panels that are the two faces of one hollow panel."""
-    out = list(chosen)
-    merged = True
-    while merged:
-        merged = False
-        for i in range(len(out)):
-            for j in range(i + 1, len(out)):
-                a, b = out[i], out[j]
-                if a[2] != b[2] or a[2] > PANEL_Z:
-                    continue
-                t = a[2] - PANEL_X
-                plane = [x for x in range(3) if x != t]
-                alo, ahi, blo, bhi = a[0], a[1], b[0], b[1]
-                ov = np.prod([max(0, min(ahi[x], bhi[x]) - max(alo[x], blo[x])) for x in plane])
-                area_a = np.prod([ahi[x] - alo[x] for x in plane])
-                area_b = np.prod([bhi[x] - blo[x] for x in plane])
-                if ov < 0.85 * max(area_a, area_b):
-                    continue
-                lo_t, hi_t = min(alo[t], blo[t]), max(ahi[t], bhi[t])
-                if hi_t - lo_t > panel_max:
-                    continue
-                nlo = np.minimum(alo, blo)
-                nhi = np.maximum(ahi, bhi)
-                sl = tuple(slice(int(p), int(q)) for p, q in zip(nlo, nhi))
-                out[i] = (nlo, nhi, a[2], int(filled[sl].sum()))
-                del out[j]
-                merged = True
-                break
-            if merged:
-                break
+    def merged(a, b, _current):
+        if a[2] != b[2] or a[2] > PANEL_Z:
+            return None
+        t = a[2] - PANEL_X
+        plane = [x for x in range(3) if x != t]
+        alo, ahi, blo, bhi = a[0], a[1], b[0], b[1]
+        ov = np.prod([max(0, min(ahi[x], bhi[x]) - max(alo[x], blo[x])) for x in plane])
+        area_a = np.prod([ahi[x] - alo[x] for x in plane])
+        area_b = np.prod([bhi[x] - blo[x] for x in plane])
+        if ov < 0.85 * max(area_a, area_b):
+            return None
+        lo_t, hi_t = min(alo[t], blo[t]), max(ahi[t], bhi[t])
+        if hi_t - lo_t > panel_max:
+            return None
+        nlo = np.minimum(alo, blo)
+        nhi = np.maximum(ahi, bhi)
+        sl = tuple(slice(int(p), int(q)) for p, q in zip(nlo, nhi))
+        return (nlo, nhi, a[2], int(filled[sl].sum()))
+
+    out = merge_pairs(chosen, merged)
     return out
 
 
