@@ -253,3 +253,28 @@ def test_a_sliver_of_contact_does_not_hold_a_part():
     joints = [Joint("p4", "p2", 0, -1, "attachment"), Joint("p3", "p2", 2, 1, "default")]
     join_islands([leg, plate, block], joints, tol=7.5, diags=[])
     assert ("p4", "p3") in {(j.a, j.b) for j in joints} or ("p3", "p4") in {(j.a, j.b) for j in joints}
+
+
+def test_the_rim_pieces_of_a_round_top_are_shaped_into_it():
+    # the lexer squares a disc top into a middle board with caps either side, and cuts the
+    # rim under it into pieces: the top reaches out over the caps, the rim is its edge
+    top = box("p1", "tabletop", (-388, -396, 385), (388, 396, 447), shape="profile", primitives=(1,))
+    caps = [box("p2", "trim", (-419, -91, 385), (-388, 91, 447), primitives=(2,)),
+            box("p3", "trim", (388, -91, 385), (419, 91, 447), primitives=(3,))]
+    rim = box("p4", "trim", (-132, -410, 370), (132, -380, 386), primitives=(4,))
+    leg = box("p5", "leg", (-239, -239, 0), (-177, -177, 385), primitives=(5,))
+    fills = {1: 0.8, 2: 0.9, 3: 0.9, 4: 0.6, 5: 1.0}
+
+    class Prims:
+        def by_id(self, pid):
+            return type("Prim", (), {"fill": fills[pid]})()
+
+    class Analysis:
+        parse = type("Parse", (), {"joints": [[2, 1, "attachment"], [3, 1, "attachment"],
+                                              [4, 1, "attachment"], [5, 1, "default"]],
+                                   "graph": type("G", (), {"primitives": Prims()})()})()
+    diags = []
+    left = shape_curved_trims([top, *caps, rim, leg], Analysis, tol=7.5, diags=diags)
+    assert [d.key for d in left] == ["p1", "p5"]
+    assert (top.lo[0], top.hi[0], top.lo[2], top.hi[2]) == (-419, 419, 385, 447)
+    assert top.lo[1] == -410  # out to the rim, across its plane only

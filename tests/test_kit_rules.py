@@ -218,3 +218,19 @@ def test_holes_stay_blind_and_never_run_into_another_connector():
     assert not sink.add_all([("p2", (34, 56, 0), (0, 0, -1), 8.0, 20.0, "C3", "drill"),
                              ("p1", (34, 56, 0), (0, 0, 1), 8.0, 12.0, "C3", "drill")])
     assert len(sink.holes["p1"]) == before and "p2" not in sink.holes
+
+
+def test_a_round_top_is_cut_as_the_ellipse_in_its_box_and_holes_keep_inside_it():
+    from flatpack.joints import _in_ellipse
+    from flatpack.kitmodel import Part, ellipse_outline, inside_outline
+    part = Part(id="P1", label="T1-tabletop", role="top", name="tabletop", shape="profile",
+                supply="sheet", size_mm=(900.0, 600.0, 25.0), cut_size_mm=(896.0, 596.0, 25.0),
+                material="m", thickness_mm=25.0, transform=tuple(tuple(r) for r in np.eye(4)),
+                edge_banding=("back", "front", "left", "right"))
+    out = ellipse_outline(part)
+    xs, ys = zip(*out, strict=True)
+    assert (min(xs), max(xs), min(ys), max(ys)) == (2.0, 898.0, 2.0, 598.0)
+    assert inside_outline(out, 450, 300, 20) and not inside_outline(out, 30, 30)
+    assert not inside_outline(out, 450, 590, 20)  # inside, but too near the edge
+    # the joiner keeps a hole (and its margin) inside the round face, not the box's corner
+    assert _in_ellipse((450, 300), (900, 600), 6.5) and not _in_ellipse((40, 40), (900, 600), 6.5)

@@ -47,7 +47,7 @@ import threading
 from contextlib import contextmanager
 
 from .errors import FabricationError
-from .kitmodel import FACES, Hole, Kit, Part, Sheet
+from .kitmodel import FACES, Hole, Kit, Part, Sheet, band_offsets
 from .outdir import part_stems, safe_name
 
 log = logging.getLogger(__name__)
@@ -241,25 +241,6 @@ def _r(v: float) -> float:
 
 
 # --- geometry of a part
-
-
-def band_offsets(part: Part) -> tuple[float, float]:
-    """(dx, dy): where the cut rectangle starts in the part frame (banding on left, front)."""
-    L, W = part.size_mm[0], part.size_mm[1]
-    cl, cw = part.cut_size_mm[0], part.cut_size_mm[1]
-    bands = set(part.edge_banding)
-
-    def start(total, faces):
-        lo, hi = faces
-        if lo in bands and hi in bands:
-            return total / 2.0
-        if lo in bands:
-            return total
-        if hi in bands:
-            return 0.0
-        return total / 2.0
-
-    return start(L - cl, ("left", "right")), start(W - cw, ("front", "back"))
 
 
 def cut_outline(part: Part) -> list[tuple[float, float]]:

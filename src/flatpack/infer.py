@@ -180,15 +180,27 @@ def shape_curved_trims(drafts: list[Draft], analysis, tol: float, diags: list) -
     end of a leg, a quarter of the rim under a round top) is no block a workshop could cut:
     its box is mostly air, and two such boxes run into each other.  It is shaped into the
     part it belongs to instead: the part reaches over it along its length (a leg down
-    through its bent foot to the floor), and trims that touch nothing else but it (the pads
-    under that foot) go with it.  Returns the drafts left."""
+    through its bent foot to the floor) or across its plane (a round top out to its rim),
+    and trims that touch nothing else but it (the pads under that foot) go with it.  So
+    are the pieces of the rim under a round top.  Returns the drafts left."""
     parse = analysis.parse
     prims = parse.graph.primitives
     host_of = {a: b for a, b, src in parse.joints if src == "attachment"}
     by_prim = {d.primitives[0]: d for d in drafts if d.primitives}
+    def rim(d, h):
+        """d is a piece of a round top's rim, which the top's profile includes: against its
+        underside with its middle within the top's box, or beside it in its plane (the
+        lexer squares a disc into a middle board and the caps either side)."""
+        if h.shape != "profile" or not _touch(d, h, tol):
+            return False
+        under = (d.hi[2] >= h.lo[2] - tol and d.lo[2] < h.lo[2]
+                 and all(h.lo[k] <= d.centre[k] <= h.hi[k] for k in (0, 1)))
+        beside = d.lo[2] >= h.lo[2] - tol and d.hi[2] <= h.hi[2] + tol
+        return under or beside
+
     curved = [pid for pid, d in sorted(by_prim.items())
-              if d.name == PARSE_TRIM and prims.by_id(pid).fill < CURVED_FILL
-              and host_of.get(pid) in by_prim]
+              if d.name == PARSE_TRIM and host_of.get(pid) in by_prim
+              and (prims.by_id(pid).fill < CURVED_FILL or rim(d, by_prim[host_of[pid]]))]
     if not curved:
         return drafts
     gone: set = set()
@@ -199,14 +211,18 @@ def shape_curved_trims(drafts: list[Draft], analysis, tol: float, diags: list) -
                         and _touch(e, d, tol) and not _touch(e, h, tol)
                         and not any(_touch(e, f, tol) for f in drafts
                                     if f is not d and f is not e and f.name != PARSE_TRIM)]
-        ax = int(np.argmax(h.size))
+        # a stick reaches over it along its length, a panel (one thin side) across its plane
+        order = [int(k) for k in np.argsort(h.size)]
+        axes = order[1:] if h.size[order[1]] >= 3 * h.size[order[0]] else order[2:]
         for e in pieces:
-            h.lo[ax] = min(h.lo[ax], e.lo[ax])
-            h.hi[ax] = max(h.hi[ax], e.hi[ax])
+            for ax in axes:
+                h.lo[ax] = min(h.lo[ax], e.lo[ax])
+                h.hi[ax] = max(h.hi[ax], e.hi[ax])
             gone.add(e.key)
-        _diag(diags, "I131", f"{', '.join(e.key for e in pieces)} (a curved piece, {prims.by_id(pid).fill:.0%} "
-                             f"of its box filled) shaped into {h.key} ({h.name}), which reaches over it",
-              [e.key for e in pieces] + [h.key])
+        what = (f"a curved piece, {prims.by_id(pid).fill:.0%} of its box filled"
+                if prims.by_id(pid).fill < CURVED_FILL else "a piece of the rim under a round top")
+        _diag(diags, "I131", f"{', '.join(e.key for e in pieces)} ({what}) shaped into {h.key} "
+                             f"({h.name}), which reaches over it", [e.key for e in pieces] + [h.key])
     return [d for d in drafts if d.key not in gone]
 
 

@@ -18,7 +18,7 @@ import functools
 import logging
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -28,7 +28,17 @@ from .config import Config
 from .constants import TOL
 from .errors import InputError
 from .infer import Draft, SizedKit, rule_for
-from .kitmodel import FACE_AXIS, Connector, Diagnostic, Hole, Kit, Part, Step, rigid
+from .kitmodel import (
+    FACE_AXIS,
+    Connector,
+    Diagnostic,
+    Hole,
+    Kit,
+    Part,
+    Step,
+    ellipse_outline,
+    rigid,
+)
 
 log = logging.getLogger(__name__)
 
@@ -187,6 +197,11 @@ class HoleSink:
                 if not optional:
                     self.problems.append(f"{key}: a {dia:g} mm hole of {cid} lies off the {face} face")
                 return None
+        if self.parts[key].shape == "profile" and not _in_ellipse(p, fr.size, r + 2.5):
+            # a round or oval panel is the ellipse in its box (edge banding inside 2 mm)
+            if not optional:
+                self.problems.append(f"{key}: a {dia:g} mm hole of {cid} lies off the round {face} face")
+            return None
         # a hole asked for with a depth stays blind, 2 mm short of the far face (a dowel
         # in a 12 mm bottom goes 10 mm in, not through); depth 0 asks for a through hole
         through = depth <= 0 or (kind == "drill" and extent - TOL.blind_hole_wall_mm < 3.0)
@@ -205,6 +220,15 @@ class HoleSink:
                     self.problems.append(f"{key}: holes of {h.connector} and {cid} collide")
                 return None
         return hole
+
+
+def _in_ellipse(p, size, margin: float) -> bool:
+    """Is the part-frame point p (x, y) at least ``margin`` inside the ellipse inscribed
+    in the part's box?  (Near enough: the semi-axes shrunk by the margin.)"""
+    a, b = size[0] / 2 - margin, size[1] / 2 - margin
+    if a <= 0 or b <= 0:
+        return False
+    return ((p[0] - size[0] / 2) / a) ** 2 + ((p[1] - size[1] / 2) / b) ** 2 <= 1.0 + 1e-9
 
 
 def _span(h: Hole, k: int, extent: float) -> tuple[float, float]:
@@ -564,7 +588,8 @@ def join(sized: SizedKit, config: Config, *, name: str, source: dict) -> Kit:
             grain = "length"
         holes = sorted(j.sink.holes.get(d.key, []), key=lambda h: (h.face, h.position_mm, h.connector))
         holes = [h.__class__(**{**h.__dict__, "connector": h.connector}) for h in holes]
-        shape = "cylinder" if d.shape == "cylinder" else ("profile" if d.outline else "panel")
+        shape = "cylinder" if d.shape == "cylinder" else (
+            "profile" if d.outline or d.shape == "profile" else "panel")
         parts.append(Part(
             id=pid[d.key], label=labels[d.key], role=d.role, name=d.name, shape=shape,
             supply=d.supply, size_mm=size, cut_size_mm=cut, material=d.material,
@@ -572,6 +597,8 @@ def join(sized: SizedKit, config: Config, *, name: str, source: dict) -> Kit:
             grain=grain, edge_banding=band, holes=tuple(holes), completed=d.completed,
             primitives=tuple(d.primitives), outline=d.outline, evidence=tuple(d.evidence),
             colour=(mat.colour if mat else ROLE_COLOURS.get(d.role, "#999999"))))
+        if shape == "profile" and not d.outline:  # a round or oval top: the inscribed ellipse
+            parts[-1] = replace(parts[-1], outline=ellipse_outline(parts[-1]))
     # connectors refer to part ids
     conns = []
     for c in j.connectors:

@@ -15,6 +15,7 @@ the axis.  Every hole names the connector that made it.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -259,3 +260,48 @@ def rigid(rotation, origin) -> tuple:
     m[:3, 3] = np.asarray(origin, dtype=float)
     assert abs(np.linalg.det(m[:3, :3]) - 1.0) < 1e-9, "transforms are rigid"
     return tuple(tuple(float(v) for v in row) for row in m)
+
+
+def band_offsets(part: Part) -> tuple[float, float]:
+    """(dx, dy): where the cut rectangle starts in the part frame (banding on left, front)."""
+    L, W = part.size_mm[0], part.size_mm[1]
+    cl, cw = part.cut_size_mm[0], part.cut_size_mm[1]
+    bands = set(part.edge_banding)
+
+    def start(total, faces):
+        lo, hi = faces
+        if lo in bands and hi in bands:
+            return total / 2.0
+        if lo in bands:
+            return total
+        if hi in bands:
+            return 0.0
+        return total / 2.0
+
+    return start(L - cl, ("left", "right")), start(W - cw, ("front", "back"))
+
+
+def ellipse_outline(part: Part, segments: int = 96) -> tuple[tuple[float, float], ...]:
+    """The cut outline of a round or oval panel: the ellipse inscribed in its cut rectangle
+    (edge banding runs round it), counter-clockwise, in the part frame, to 0.01 mm."""
+    dx, dy = band_offsets(part)
+    a, b = part.cut_size_mm[0] / 2.0, part.cut_size_mm[1] / 2.0
+    cx, cy = dx + a, dy + b
+    return tuple((round(cx + a * math.cos(2 * math.pi * i / segments), 2),
+                  round(cy + b * math.sin(2 * math.pi * i / segments), 2)) for i in range(segments))
+
+
+def inside_outline(outline, x: float, y: float, margin: float = 0.0) -> bool:
+    """Is (x, y) inside the closed polygon, at least ``margin`` from every edge?"""
+    pts = np.asarray(outline, dtype=float).reshape(-1, 2)
+    q = np.roll(pts, -1, axis=0)
+    crosses = ((pts[:, 1] > y) != (q[:, 1] > y)) & (
+        x < (q[:, 0] - pts[:, 0]) * (y - pts[:, 1]) / np.where(q[:, 1] == pts[:, 1], 1e-12, q[:, 1] - pts[:, 1]) + pts[:, 0])
+    if not bool(np.count_nonzero(crosses) % 2):
+        return False
+    if margin <= 0:
+        return True
+    e = q - pts
+    t = np.clip(((x - pts[:, 0]) * e[:, 0] + (y - pts[:, 1]) * e[:, 1]) / np.maximum((e * e).sum(1), 1e-12), 0, 1)
+    d = np.hypot(pts[:, 0] + t * e[:, 0] - x, pts[:, 1] + t * e[:, 1] - y)
+    return bool(d.min() >= margin - 1e-6)

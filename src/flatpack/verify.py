@@ -18,7 +18,7 @@ import itertools
 import numpy as np
 
 from .constants import TOL
-from .kitmodel import Kit
+from .kitmodel import Kit, inside_outline
 
 PIN_KINDS = ("dowel", "cam", "screw", "hanger", "confirmat")
 
@@ -85,6 +85,10 @@ def check(kit: Kit, limit_mm: float = TOL.joint_mm) -> dict:
                 if pos[j] - r < -1e-6 or pos[j] + r > size[j] + 1e-6:
                     outside.append((p.id, h.connector))
                     break
+            else:
+                # a hole into the face of a round or oval panel lies within its outline
+                if p.outline and k == 2 and not inside_outline(p.outline, pos[0], pos[1], r):
+                    outside.append((p.id, h.connector))
             if not h.through:
                 left = size[k] - h.depth_mm
                 if left < TOL.blind_hole_wall_mm - 1e-6:
