@@ -278,3 +278,13 @@ def test_the_rim_pieces_of_a_round_top_are_shaped_into_it():
     assert [d.key for d in left] == ["p1", "p5"]
     assert (top.lo[0], top.hi[0], top.lo[2], top.hi[2]) == (-419, 419, 385, 447)
     assert top.lo[1] == -410  # out to the rim, across its plane only
+
+
+def test_a_part_that_is_mostly_air_in_its_box_is_bought_not_cut_from_a_block():
+    from flatpack.config import load_config
+    from flatpack.infer import assign_materials
+    brace = box("p6", "stretcher", (-126, -104, 32), (126, -6, 420), fill=0.02)
+    rail = box("p7", "stretcher", (-126, -104, 0), (126, -89, 15))
+    assign_materials([brace, rail], load_config(), "table", [], None)
+    assert brace.supply == "purchased" and "bought" in brace.evidence[-1]
+    assert rail.supply == "solid"

@@ -63,6 +63,7 @@ class Draft:
     completed: bool = False
     primitives: tuple = ()
     surface_only: bool = False
+    fill: float = 1.0  # the share of its box the model fills (low: a curved or diagonal piece)
     evidence: list = field(default_factory=list)
     qualifier: str = ""  # left, right, upper ... for the label
     hinge: str = ""  # doors: "left" | "right"
@@ -159,7 +160,7 @@ def make_drafts(analysis) -> list[Draft]:
         thin = p.axis
         drafts.append(Draft(key=f"p{pid}", name=name, role=parse.roles[pid], lo=lo.copy(),
                             hi=hi.copy(), shape=shape, thin_axis=int(thin),
-                            primitives=(pid,), surface_only=p.surface_only))
+                            primitives=(pid,), surface_only=p.surface_only, fill=float(p.fill)))
     for g in parse.completed:
         lo, hi = np.array(g["min_mm"], float), np.array(g["max_mm"], float)
         src = next((d for d in drafts if d.primitives == (g["mirror_of"],)), None)
@@ -356,6 +357,12 @@ def assign_materials(drafts: list[Draft], config: Config, object_type: str, diag
             supply = "purchased"
         if d.name == "leg" and object_type == "cabinet" and d.shape != "cylinder":
             supply = "solid"
+        if supply == "solid" and d.fill < CURVED_FILL:
+            # mostly air in its box: a diagonal X-brace, a splayed or bent leg; no block of
+            # wood is cut to that box, the piece is bought (a metal base, angled legs)
+            supply = "purchased"
+            d.evidence.append(f"bought: the model fills {d.fill:.0%} of its box (a diagonal "
+                              "or curved piece, not a block to cut)")
         d.supply = supply
         d.banding = tuple(rule.get("banding", ()))
         if supply == "sheet":
