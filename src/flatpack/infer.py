@@ -37,6 +37,7 @@ from .catalog import CATALOG_DIR
 from .config import Config
 from .constants import TOL
 from .errors import FabricationError, InputError, ParseError
+from .parse import THIN_FILL as CURVED_FILL  # a block filling less of its box is curved
 from .parse import TRIM as PARSE_TRIM
 from .solve import BoxSystem
 from .verify import gap_between
@@ -171,9 +172,6 @@ def make_drafts(analysis) -> list[Draft]:
                           f"(rule {g['rule']}: a symmetric part may be missing)")
         drafts.append(d)
     return drafts
-
-
-CURVED_FILL = 0.25  # a block filling less of its box is a curved piece (lex: thin-filled)
 
 
 def shape_curved_trims(drafts: list[Draft], analysis, tol: float, diags: list) -> list[Draft]:

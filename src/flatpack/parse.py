@@ -955,6 +955,7 @@ class Tracer:
 # ---------------------------------------------------------------- results
 
 TRIM = "trim"  # the part name and role of an attached piece
+THIN_FILL = 0.25  # a block filling less of its box is a curved or diagonal piece
 
 
 def _result(grammar: Grammar, graph: PrimitiveGraph, trail: list[Applied], geo: Geometry,
@@ -1098,6 +1099,7 @@ def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
     pieces aside (a thinly filled block is no host); the smallest go first, and an attached piece's
     contacts count as its host's, so that a foot made of several fragments joins its leg
     piece by piece; a tiny group of pieces touching nothing else joins the nearest part.
+    Pieces bound to a part by their shape join it whatever their size (``bound_to``).
     With ``candidates`` (pieces no rule can take) a piece only needs to be that small
     against its host, its largest neighbour.  Returns {trim primitive id: host id}."""
     prims = graph.primitives
@@ -1119,6 +1121,7 @@ def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
     def fragment(q, hosts_ok):
         """q is another tiny piece (a fragment of the same trim, a piece of a face frame)."""
         return size[q][0] <= tiny * total
+
     def dangling(q):
         """Pieces hanging on q alone: neighbours of q that touch nothing but q and each
         other (the two halves of a foot pad under a bent leg end)."""
@@ -1145,7 +1148,7 @@ def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
           round top, which the legs meet); at most the part's size."""
         p = by_id[q]
         hosts = {root[x] for x in nb[q]} - {q}
-        thin = p.kind == "block" and p.fill < 0.25
+        thin = p.kind == "block" and p.fill < THIN_FILL
         if len(hosts) == 1:
             h = by_id[next(iter(hosts))]
             if h.kind in ("leg", "pole") and size[q][0] <= 0.5 * size[h.id][0]:
@@ -1198,7 +1201,7 @@ def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
         # a thinly filled block (a diagonal brace, a curved rim in its bounding box)
         # holds only a piece that touches nothing else: its box says little
         if len(hosts) > 1:
-            hosts = {q for q in hosts if by_id[q].fill >= 0.25 or by_id[q].kind != "block"} or hosts
+            hosts = {q for q in hosts if by_id[q].fill >= THIN_FILL or by_id[q].kind != "block"} or hosts
         if not hosts:
             continue
         host = max(hosts, key=lambda q: (size[q][0], -q))
