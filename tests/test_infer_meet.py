@@ -219,6 +219,14 @@ def test_verify_names_what_would_not_go_together():
     assert "parts of no thickness" in line and "joined to nothing" in line and flat.id in line
 
 
+def _parsed(fills, joints):
+    """What shape_curved_trims reads of an analysis: the parse's joints, the fill of each
+    primitive."""
+    prims = type("Prims", (), {"by_id": lambda self, pid: type("Prim", (), {"fill": fills[pid]})()})
+    parse = type("Parse", (), {"joints": joints, "graph": type("G", (), {"primitives": prims()})()})
+    return type("Analysis", (), {"parse": parse()})()
+
+
 def test_a_curved_trim_is_shaped_into_its_leg_with_the_pads_under_it():
     # a leg standing off the floor on a bent foot (a thinly filled block) with a pad under
     # it; a solid cap on the leg's side stays a trim of its own
@@ -227,18 +235,11 @@ def test_a_curved_trim_is_shaped_into_its_leg_with_the_pads_under_it():
     pad = box("p4", "trim", (-70, -70, 0), (-30, -30, 12), primitives=(4,))
     cap = box("p5", "trim", (40, 0, 600), (50, 40, 700), primitives=(5,))
     top = box("p1", "tabletop", (-300, -300, 700), (300, 300, 725), primitives=(1,))
-    fills = {1: 1.0, 2: 1.0, 3: 0.1, 4: 0.8, 5: 0.9}
-
-    class Prims:
-        def by_id(self, pid):
-            return type("Prim", (), {"fill": fills[pid]})()
-
-    class Analysis:
-        parse = type("Parse", (), {"joints": [[3, 2, "attachment"], [4, 2, "attachment"],
-                                              [5, 2, "attachment"], [2, 1, "default"]],
-                                   "graph": type("G", (), {"primitives": Prims()})()})()
+    analysis = _parsed({1: 1.0, 2: 1.0, 3: 0.1, 4: 0.8, 5: 0.9},
+                       [[3, 2, "attachment"], [4, 2, "attachment"], [5, 2, "attachment"],
+                        [2, 1, "default"]])
     diags = []
-    left = shape_curved_trims([top, leg, foot, pad, cap], Analysis, tol=7.5, diags=diags)
+    left = shape_curved_trims([top, leg, foot, pad, cap], analysis, tol=7.5, diags=diags)
     assert [d.key for d in left] == ["p1", "p2", "p5"]
     assert leg.lo[2] == 0 and leg.hi[2] == 700 and leg.lo[0] == 0  # along its length only
     assert [d["code"] for d in diags] == ["I131"] and set(diags[0]["parts"]) == {"p2", "p3", "p4"}
@@ -263,18 +264,11 @@ def test_the_rim_pieces_of_a_round_top_are_shaped_into_it():
             box("p3", "trim", (388, -91, 385), (419, 91, 447), primitives=(3,))]
     rim = box("p4", "trim", (-132, -410, 370), (132, -380, 386), primitives=(4,))
     leg = box("p5", "leg", (-239, -239, 0), (-177, -177, 385), primitives=(5,))
-    fills = {1: 0.8, 2: 0.9, 3: 0.9, 4: 0.6, 5: 1.0}
-
-    class Prims:
-        def by_id(self, pid):
-            return type("Prim", (), {"fill": fills[pid]})()
-
-    class Analysis:
-        parse = type("Parse", (), {"joints": [[2, 1, "attachment"], [3, 1, "attachment"],
-                                              [4, 1, "attachment"], [5, 1, "default"]],
-                                   "graph": type("G", (), {"primitives": Prims()})()})()
+    analysis = _parsed({1: 0.8, 2: 0.9, 3: 0.9, 4: 0.6, 5: 1.0},
+                       [[2, 1, "attachment"], [3, 1, "attachment"], [4, 1, "attachment"],
+                        [5, 1, "default"]])
     diags = []
-    left = shape_curved_trims([top, *caps, rim, leg], Analysis, tol=7.5, diags=diags)
+    left = shape_curved_trims([top, *caps, rim, leg], analysis, tol=7.5, diags=diags)
     assert [d.key for d in left] == ["p1", "p5"]
     assert (top.lo[0], top.hi[0], top.lo[2], top.hi[2]) == (-419, 419, 385, 447)
     assert top.lo[1] == -410  # out to the rim, across its plane only
