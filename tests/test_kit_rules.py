@@ -234,3 +234,17 @@ def test_a_round_top_is_cut_as_the_ellipse_in_its_box_and_holes_keep_inside_it()
     assert not inside_outline(out, 450, 590, 20)  # inside, but too near the edge
     # the joiner keeps a hole (and its margin) inside the round face, not the box's corner
     assert _in_ellipse((450, 300), (900, 600), 6.5) and not _in_ellipse((40, 40), (900, 600), 6.5)
+
+
+def test_bought_parts_of_one_size_to_the_millimetre_are_one_hardware_line():
+    from flatpack.kitmodel import Kit, Part
+    eye = tuple(tuple(r) for r in np.eye(4))
+
+    def brace(pid, length):
+        return Part(id=pid, label=f"T{pid[1:]}-stretcher", role="stretcher", name="stretcher",
+                    shape="panel", supply="purchased", size_mm=(length, 98.0, 252.0),
+                    cut_size_mm=(length, 98.0, 252.0), material="purchased", thickness_mm=252.0,
+                    transform=eye)
+    kit = Kit(name="k", object_type="table", source={}, grammar={}, parts=(
+        brace("P1", 387.861), brace("P2", 387.6)), connectors=(), steps=())
+    assert kit.hardware() == [{"type": "stretcher-388x252", "count": 2}]

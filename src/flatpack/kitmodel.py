@@ -210,7 +210,7 @@ class Kit:
             counts[c.type] = counts.get(c.type, 0) + c.count
         for p in self.parts:
             if p.supply == "purchased":
-                key = f"{p.name}-{p.size_mm[0]:g}x{p.size_mm[2]:g}"
+                key = f"{p.name}-{p.size_mm[0]:.0f}x{p.size_mm[2]:.0f}"  # bought by the mm
                 counts[key] = counts.get(key, 0) + 1
         return [{"type": k, "count": v} for k, v in sorted(counts.items())]
 
