@@ -186,6 +186,7 @@ def shape_curved_trims(drafts: list[Draft], analysis, tol: float, diags: list) -
     prims = parse.graph.primitives
     host_of = {a: b for a, b, src in parse.joints if src == "attachment"}
     by_prim = {d.primitives[0]: d for d in drafts if d.primitives}
+
     def rim(d, h):
         """d is a piece of a round top's rim, which the top's profile includes: against its
         underside with its middle within the top's box, or beside it in its plane (the

@@ -1109,24 +1109,23 @@ def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
         nb[a].add(b)
         nb[b].add(a)
 
-    size = {p.id: (p.voxels,) for p in prims.items}  # grows as pieces join a host
+    size = {p.id: p.voxels for p in prims.items}  # grows as pieces join a host
 
     def small(x, y):
-        return size[x][0] <= share * size[y][0]
+        return size[x] <= share * size[y]
 
     out: dict = {}
     root = {p.id: p.id for p in prims.items}
     total = sum(p.voxels for p in prims.items)
 
-    def fragment(q, hosts_ok):
+    def fragment(q):
         """q is another tiny piece (a fragment of the same trim, a piece of a face frame)."""
-        return size[q][0] <= tiny * total
+        return size[q] <= tiny * total
 
     def dangling(q):
         """Pieces hanging on q alone: neighbours of q that touch nothing but q and each
         other (the two halves of a foot pad under a bent leg end)."""
-        cand = {root[x] for x in nb[q]} - {q}
-        out_d = set(cand)
+        out_d = {root[x] for x in nb[q]} - {q}
         changed = True
         while changed:
             changed = False
@@ -1151,7 +1150,7 @@ def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
         thin = p.kind == "block" and p.fill < THIN_FILL
         if len(hosts) == 1:
             h = by_id[next(iter(hosts))]
-            if h.kind in ("leg", "pole") and size[q][0] <= 0.5 * size[h.id][0]:
+            if h.kind in ("leg", "pole") and size[q] <= 0.5 * size[h.id]:
                 ax = int(np.argmax(np.subtract(h.hi, h.lo)))
                 if all(p.lo[k] >= h.lo[k] - g and p.hi[k] <= h.hi[k] + g
                        for k in range(3) for g in [1 if k == ax else max(1, 0.25 * (h.hi[k] - h.lo[k]))]):
@@ -1160,17 +1159,17 @@ def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
             return None
         hang = dangling(q)
         held = hosts - hang
-        mass = size[q][0] + sum(size[x][0] for x in hang)
+        mass = size[q] + sum(size[x] for x in hang)
         if len(held) == 1:
             h = next(iter(held))
-            return (h, hang) if mass <= size[h][0] else None
-        for hid in sorted(hosts, key=lambda x: (-size[x][0], x)):
+            return (h, hang) if mass <= size[h] else None
+        for hid in sorted(hosts, key=lambda x: (-size[x], x)):
             h = by_id[hid]
             if h.kind not in ("h", "disc"):
                 continue
             span = min(h.hi[0] - h.lo[0], h.hi[1] - h.lo[1])
             if (all(p.lo[k] >= h.lo[k] - 1 and p.hi[k] <= h.hi[k] + 1 for k in (0, 1))
-                    and p.hi[2] - p.lo[2] <= 0.1 * span and size[q][0] <= size[hid][0]):
+                    and p.hi[2] - p.lo[2] <= 0.1 * span and size[q] <= size[hid]):
                 return hid, set()
         return None
 
@@ -1179,13 +1178,13 @@ def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
         for q, r in root.items():
             if r == pid:
                 root[q] = host
-        size[host] = (size[host][0] + size[pid][0],)
+        size[host] += size[pid]
         for q in nb[pid]:  # the host now touches what the piece touched
             if q != host:
                 nb[host].add(q)
                 nb[q].add(host)
 
-    order = sorted(by_id, key=lambda q: (size[q][0], q))
+    order = sorted(by_id, key=lambda q: (size[q], q))
     for pid in order:
         if candidates is not None and pid not in candidates:
             continue
@@ -1195,7 +1194,7 @@ def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
                 attach_to(x, pid)
             attach_to(pid, bound[0])
             continue
-        if candidates is None and size[pid][0] > tiny * total:
+        if candidates is None and size[pid] > tiny * total:
             continue
         hosts = {root[q] for q in nb[pid]} - {pid}
         # a thinly filled block (a diagonal brace, a curved rim in its bounding box)
@@ -1204,7 +1203,7 @@ def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
             hosts = {q for q in hosts if by_id[q].fill >= THIN_FILL or by_id[q].kind != "block"} or hosts
         if not hosts:
             continue
-        host = max(hosts, key=lambda q: (size[q][0], -q))
+        host = max(hosts, key=lambda q: (size[q], -q))
         if not small(pid, host):
             continue
         # a part it touches that is not small beside it holds it as much as the host
@@ -1214,7 +1213,7 @@ def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
         # bracket)
         stick = by_id[host].kind in ("leg", "pole")
         if candidates is None and not all(
-                small(pid, q) or fragment(q, {host, pid})
+                small(pid, q) or fragment(q)
                 or (stick and small(q, host) and host in {root[y] for y in nb[q]})
                 for q in hosts if q != host):
             continue
