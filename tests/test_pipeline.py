@@ -239,3 +239,42 @@ def test_a_side_with_two_doors_open_in_its_plane_stays_one_panel_and_the_doors_t
     assert len(side) == 1 and side[0].hi_mm[2] - side[0].lo_mm[2] > H - 20, [p.lo_mm for p in right]
     assert len(doors) == 2
     assert not [p for p in prims.items if p.kind == "handle"]
+
+
+@pytest.mark.parametrize("through", ["shelves", "divider", "both"])
+def test_a_crossing_is_cut_where_the_mesh_shows_the_cut(through):
+    from flatpack.contacts import contacts
+    from flatpack.lex import lex
+    # a cube-shelf unit: a middle divider crossing two shelves; the mesh models either the
+    # divider in three pieces between the shelves (the shelves run through), or the shelves
+    # in halves (the divider runs through), or both whole (two boxes through each other)
+    W, D, H, T = 800.0, 400.0, 1200.0, 20.0
+    parts = [((-W / 2, 0, 0), (-W / 2 + T, D, H)), ((W / 2 - T, 0, 0), (W / 2, D, H)),
+             ((-W / 2 + T, 0, 0), (W / 2 - T, D, T)), ((-W / 2 + T, 0, H - T), (W / 2 - T, D, H))]
+    levels = [T, 400.0, 420.0, 800.0, 820.0, H - T]  # floor, shelf 1, shelf 2, ceiling
+    shelves = [(400.0, 420.0), (800.0, 820.0)]
+    if through in ("shelves", "both"):
+        parts += [((-W / 2 + T, 0, z0), (W / 2 - T, D, z1)) for z0, z1 in shelves]
+    else:
+        parts += [((x0, 0, z0), (x1, D, z1)) for z0, z1 in shelves
+                  for x0, x1 in ((-W / 2 + T, -T / 2), (T / 2, W / 2 - T))]
+    if through in ("divider", "both"):
+        parts.append(((-T / 2, 0, T), (T / 2, D, H - T)))
+    else:
+        parts += [((-T / 2, 0, z0), (T / 2, D, z1)) for z0, z1 in zip(levels[::2], levels[1::2])]
+    mesh = trimesh.util.concatenate([trimesh.creation.box(
+        bounds=np.array([lo, hi], float)) for lo, hi in parts])
+    placed = _placed(mesh)
+    prims = lex(voxelize(placed), mesh=placed)
+    divider = [p for p in prims.items if p.kind == "v" and abs(p.lo_mm[0] + p.hi_mm[0]) < T]
+    flat = [p for p in prims.items if p.kind == "h" and 300 < p.lo_mm[2] < 900]
+    readings = contacts(prims)
+    if through == "shelves":
+        assert len(divider) == 3 and len(flat) == 2, (divider, flat)
+        assert len(readings.graphs) == 1
+    elif through == "divider":
+        assert len(divider) == 1 and len(flat) == 4, (divider, flat)
+        assert len(readings.graphs) == 1
+    else:  # the mesh cannot tell: both readings stay for the parser
+        assert len(divider) == 1 and len(flat) == 2
+        assert len(readings.graphs) == 2

@@ -24,6 +24,7 @@ Everything is in voxels, relative to the model: the lexer never needs the scale.
 
 from __future__ import annotations
 
+import itertools
 import logging
 from dataclasses import replace
 
@@ -307,6 +308,7 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
     if samples is not None:
         items = split_at_seams(items, grid, samples, planes=planes)
         items = join_stacked_panels(items, grid, samples, planes=planes)
+        items = cut_at_crossings(items, grid, samples, planes=planes)
     items, n_joined = join_top_boards(items)
     items, handles, absorbed, noise = _leftovers(filled, items)
     items += [_make_handle(len(items) + 1 + j, h, grid) for j, h in enumerate(handles)]
@@ -743,6 +745,77 @@ def join_stacked_panels(items: list, grid: VoxelGrid, samples, planes=None,
                        surface_only=a.surface_only and b.surface_only)
 
     out = merge_pairs(items, merged)
+    return out
+
+
+def _face_share(samples, axis: int, lo, hi, pitch: float) -> float:
+    """How much mesh surface facing along ``axis`` lies inside the box lo..hi (mm), as a
+    share of the box's cross-section: about 2 where a panel's two faces run through the
+    box, 1 for a one-sheet panel, 0 where no face does."""
+    got = samples.get(axis)
+    if got is None:
+        return 0.0
+    pts, wts = got
+    inner_lo = np.array(lo, dtype=float) + 0.25 * pitch
+    inner_hi = np.array(hi, dtype=float) - 0.25 * pitch
+    inner_lo[axis] = lo[axis] - 0.5 * pitch
+    inner_hi[axis] = hi[axis] + 0.5 * pitch
+    cross = float(np.prod([inner_hi[k] - inner_lo[k] for k in range(3) if k != axis]))
+    if cross <= 0:
+        return 0.0
+    inside = np.all((pts > inner_lo) & (pts < inner_hi), axis=1)
+    return float(wts[inside].sum()) / cross
+
+
+def cut_at_crossings(items: list, grid: VoxelGrid, samples, planes=None,
+                     through: float = 0.5, absent: float = 0.1) -> list:
+    """Where two primitives cross (a shelf and a divider forming a +), the mesh often
+    says which one runs through: its faces go on across the crossing, while the other's
+    stop at them (a divider made of pieces between the shelves).  The piece the mesh
+    shows cut is cut there, as the parser would in one of its two readings.  Where the
+    mesh cannot tell (one welded shell, or two boxes that both run through), the
+    crossing is left to the parser's readings (contacts.contacts)."""
+    if samples is None:
+        return items
+    from .contacts import crossing, split  # the geometry of a crossing, shared with contacts
+
+    pitch = grid.pitch_mm
+    filled = np.asarray(grid.filled)
+    out = list(items)
+    for _ in range(4 * len(out)):
+        cut_one = None
+        for a, b in itertools.combinations(out, 2):
+            c = crossing(a, b) if a.shape == b.shape == "box" else None
+            if c is None:
+                continue
+            (alo, ahi), (blo, bhi) = _mm_box(a, grid, planes), _mm_box(b, grid, planes)
+            rlo, rhi = np.maximum(alo, blo), np.minimum(ahi, bhi)
+            if np.any(rhi <= rlo):
+                continue
+            # a's faces across b's path (normal to the axis b runs through a) and b's
+            ax_a, ax_b = c
+            a_on = _face_share(samples, ax_b, rlo, rhi, pitch)
+            b_on = _face_share(samples, ax_a, rlo, rhi, pitch)
+            if a_on >= through and b_on <= absent:
+                cut_one = (a, b, ax_b)
+            elif b_on >= through and a_on <= absent:
+                cut_one = (b, a, ax_a)
+            if cut_one is not None:
+                break
+        if cut_one is None:
+            break
+        keep, cut, ax = cut_one
+        lo, hi = max(keep.lo[ax], cut.lo[ax]), min(keep.hi[ax], cut.hi[ax])
+        pieces = []
+        for q in split(cut, ax, lo, hi, max(p.id for p in out) + 1):
+            sl = tuple(slice(int(x), int(y)) for x, y in zip(q.lo, q.hi))
+            vox = int(filled[sl].sum())
+            if q.hi[ax] - q.lo[ax] < 1 or vox < LEX.min_voxels:
+                continue
+            vol = int(np.prod(np.subtract(q.hi, q.lo)))
+            pieces.append(replace(q, voxels=vox, fill=round(vox / max(1, vol), 4)))
+        i = out.index(cut)
+        out[i:i + 1] = pieces
     return out
 
 

@@ -168,10 +168,12 @@ class Geometry:
 
     def overlaps(self, a, b, ax):
         """The two ranges share more than the tolerance and more than a quarter of the
-        shorter one: boxes grown into a neighbour's thickness do not count as beside it."""
+        shorter one: boxes grown into a neighbour's thickness do not count as beside it.
+        A range thinner than the tolerance (a panel one voxel thick, seen edge on) counts
+        when it lies wholly inside the other."""
         ov = min(a.hi[ax], b.hi[ax]) - max(a.lo[ax], b.lo[ax])
         short = min(a.hi[ax] - a.lo[ax], b.hi[ax] - b.lo[ax])
-        return ov > self.tol and ov >= 0.25 * short
+        return ov >= 0.25 * short and (ov > self.tol or 0 < short <= ov + 1e-6)
 
     def level(self, a, b, ax):
         t = self.tol
