@@ -278,3 +278,23 @@ def test_a_crossing_is_cut_where_the_mesh_shows_the_cut(through):
     else:  # the mesh cannot tell: both readings stay for the parser
         assert len(divider) == 1 and len(flat) == 2
         assert len(readings.graphs) == 2
+
+
+@pytest.mark.parametrize("inverted", [False, True])
+def test_panel_faces_are_found_on_a_mesh_wound_inside_out(inverted):
+    from flatpack.lex import lex
+    # many downloaded models are wound inside out: the side panels' refined boxes must
+    # still lie on their two faces, not on one face and a voxel boundary
+    W, D, H, T = 900.0, 400.0, 750.0, 15.0
+    parts = [((-W / 2, 0, 0), (-W / 2 + T, D, H - T)), ((W / 2 - T, 0, 0), (W / 2, D, H - T)),
+             ((-W / 2, 0, H - T), (W / 2, D, H))]
+    boxes = [trimesh.creation.box(bounds=np.array([lo, hi], float)) for lo, hi in parts]
+    mesh = trimesh.util.concatenate(boxes)
+    if inverted:
+        mesh.invert()
+    placed = _placed(mesh)
+    prims = lex(voxelize(placed, resolution=160), mesh=placed)
+    sides = sorted((p for p in prims.items if p.kind == "v"), key=lambda p: p.lo_mm[0])
+    assert len(sides) == 2
+    for p, (lo, hi) in zip(sides, parts[:2]):
+        assert abs(p.lo_mm[0] - lo[0]) < 0.5 and abs(p.hi_mm[0] - hi[0]) < 0.5, (p.lo_mm, p.hi_mm)

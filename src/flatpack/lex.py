@@ -505,7 +505,9 @@ def refine_box(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float 
     A voxel box is off by up to a voxel; the mesh's axis-aligned faces are exact.
     For each face, the plane facing the same way with the most area over the box's
     footprint, within ``window`` voxels inside the face or half a voxel outside it,
-    wins.  A face with no such plane keeps its voxel position.
+    wins.  A face with no such plane keeps its voxel position.  Many downloaded meshes
+    are wound inside out, part by part: where the planes facing the wrong way find both
+    faces of an axis and those facing the right way do not, they are taken.
     """
     pitch = grid.pitch_mm
     lo = grid.to_mm(p.lo)
@@ -518,35 +520,52 @@ def refine_box(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float 
         hi2 = hi[o] - 0.25 * pitch
         if np.any(hi2 <= lo2):
             lo2, hi2 = lo[o], hi[o]
-        foot = float(np.prod(hi2 - lo2))
-        for high in (False, True):
-            face = hi[k] if high else lo[k]
-            found = {}
-            # look in the box's outer voxel layers first, then deeper: a part that grew
-            # through a small gap into its neighbour has its own face further inside
-            for reach in (window, window + 1.0):
-                cand = planes.area_by_plane(k, 1 if high else -1, face, reach * pitch, lo2, hi2)
-                # the part's own face lies in the box's outermost voxel layer: a plane more
-                # than half a voxel outside the box is the face of a part in front of it
-                # (a door over a side's front edge), not this part's; and a plane must
-                # carry a good share of the footprint, not a stray sliver
-                found = {c: a for c, a in cand.items()
-                         if (c <= face + 0.5 * pitch if high else c >= face - 0.5 * pitch)
-                         and a >= 0.2 * foot}
-                if found:
-                    break
-            if found:
-                plane = max(found.items(), key=lambda kv: (kv[1], -abs(kv[0] - face)))[0]
-                if high:
-                    new_hi[k] = plane
-                else:
-                    new_lo[k] = plane
-                moved[k, int(high)] = True
+        got = _axis_planes(planes, k, lo[k], hi[k], lo2, hi2, pitch, window, 1)
+        if got[0] is None or got[1] is None:
+            flipped = _axis_planes(planes, k, lo[k], hi[k], lo2, hi2, pitch, window, -1)
+            if flipped[0] is not None and flipped[1] is not None:
+                got = flipped
+        for high, plane in enumerate(got):
+            if plane is None:
+                continue
+            if high:
+                new_hi[k] = plane
+            else:
+                new_lo[k] = plane
+            moved[k, high] = True
         if new_hi[k] < new_lo[k]:
             new_lo[k], new_hi[k] = lo[k], hi[k]
             moved[k] = False
     _refine_edges(new_lo, new_hi, moved, planes, pitch)
     return replace(p, lo_mm=tuple(float(v) for v in new_lo), hi_mm=tuple(float(v) for v in new_hi))
+
+
+def _axis_planes(planes: FacePlanes, k: int, lo_k: float, hi_k: float, lo2, hi2, pitch: float,
+                 window: float, outward: int) -> list:
+    """The planes of a box's low and high faces across axis k (None where there is no
+    such plane); ``outward`` -1 looks for planes wound inside out."""
+    foot = float(np.prod(hi2 - lo2))
+    out: list = [None, None]
+    for high in (False, True):
+        face = hi_k if high else lo_k
+        found = {}
+        # look in the box's outer voxel layers first, then deeper: a part that grew
+        # through a small gap into its neighbour has its own face further inside
+        for reach in (window, window + 1.0):
+            cand = planes.area_by_plane(k, outward * (1 if high else -1), face, reach * pitch,
+                                        lo2, hi2)
+            # the part's own face lies in the box's outermost voxel layer: a plane more
+            # than half a voxel outside the box is the face of a part in front of it
+            # (a door over a side's front edge), not this part's; and a plane must
+            # carry a good share of the footprint, not a stray sliver
+            found = {c: a for c, a in cand.items()
+                     if (c <= face + 0.5 * pitch if high else c >= face - 0.5 * pitch)
+                     and a >= 0.2 * foot}
+            if found:
+                break
+        if found:
+            out[int(high)] = max(found.items(), key=lambda kv: (kv[1], -abs(kv[0] - face)))[0]
+    return out
 
 
 def _refine_edges(lo, hi, moved, planes: FacePlanes, pitch: float) -> None:
