@@ -282,3 +282,56 @@ def test_a_part_that_is_mostly_air_in_its_box_is_bought_not_cut_from_a_block():
     assign_materials([brace, rail], load_config(), "table", [], None)
     assert brace.supply == "purchased" and "bought" in brace.evidence[-1]
     assert rail.supply == "solid"
+
+
+def test_a_strip_across_the_joint_line_of_two_parts_slides_onto_one():
+    # a plinth strip set in under a cabinet's side, 8 mm under the side and 8 mm under the
+    # bottom between the sides: neither contact holds a dowel; it slides onto one of them,
+    # the bottom when the slides are equal (toward the middle, inside the outline)
+    side = box("p1", "side", (-385, -238, 81), (-369, 228, 2233), supply="sheet", thin_axis=0)
+    bottom = box("p2", "bottom", (-369, -238, 81), (369, 228, 97), supply="sheet")
+    other = box("p3", "side", (369, -238, 81), (385, 228, 2233), supply="sheet", thin_axis=0)
+    strip = box("p4", "plinth", (-377, -184, 0), (-361, 228, 81), supply="sheet", thin_axis=0)
+    joints = [Joint("p2", "p1", 0, 1, "default"), Joint("p2", "p3", 0, -1, "default")]
+    diags = []
+    join_islands([side, bottom, other, strip], joints, tol=21.0, diags=diags)
+    assert (strip.lo[0], strip.hi[0]) == (-369, -353)
+    assert {"p4"} & {k for j in joints for k in (j.a, j.b)}
+    assert "I132" in [d["code"] for d in diags]
+
+
+def test_a_part_the_joints_stand_on_another_is_not_held_on_the_floor():
+    # a divider grown down through the plinth block it stands on: it is cut back to the
+    # block, instead of the block being squeezed flat under it
+    block = box("p1", "plinth", (-700, -230, 0), (700, 230, 184), supply="solid",
+                section_mm=(460.0, 184.0), thin_axis=0)
+    divider = box("p2", "divider", (-250, -228, 0), (-222, 200, 472), supply="sheet",
+                  thickness_mm=28.0, thin_axis=0)
+    bottom = box("p3", "bottom", (-700, -230, 472), (700, 200, 500), supply="sheet",
+                 thickness_mm=28.0)
+    joints = [Joint("p2", "p1", 2, 1, "geometry"), Joint("p2", "p3", 2, -1, "geometry")]
+    fit([block, divider, bottom], joints, pitch=13.7, diags=[])
+    assert abs(block.hi[2] - 184) < 0.5 and abs(divider.lo[2] - 184) < 0.5
+
+
+def test_a_small_piece_inside_another_part_is_that_part():
+    # a collar the lexer cut out of the bottom of a turned leg, and a bead inside its foot
+    leg = box("p2", "leg", (-268, -268, 33), (-228, -228, 585), primitives=(2,))
+    foot = box("p3", "trim", (-272, -272, 0), (-226, -226, 32), primitives=(3,))
+    collar = box("p4", "trim", (-258, -241, 29), (-237, -230, 40), primitives=(4,))
+    bead = box("p5", "trim", (-264, -241, 10), (-233, -233, 18), primitives=(5,))
+    analysis = _parsed({2: 0.3, 3: 0.3, 4: 0.64, 5: 0.8},
+                       [[3, 2, "attachment"], [4, 2, "attachment"], [5, 2, "attachment"]])
+    left = shape_curved_trims([leg, foot, collar, bead], analysis, tol=5.7, diags=[])
+    assert [d.key for d in left] == ["p2", "p3"]
+    assert leg.lo[2] == 33 and foot.hi[2] == 32  # neither grows: the pieces were inside
+
+
+def test_a_leg_ending_inside_the_apron_band_of_a_thin_top_reaches_the_top():
+    top = box("p1", "tabletop", (-266, -266, 608), (266, 266, 614))
+    apron = box("p2", "apron", (-278, -272, 577), (-264, 272, 611))
+    leg = box("p3", "leg", (-268, -268, 33), (-228, -228, 585))
+    loose = box("p4", "leg", (228, 228, 33), (268, 268, 585))  # no apron beside it
+    joints = []
+    close_support_gaps([top, apron, leg, loose], joints, pitch=3.8, diags=[])
+    assert leg.hi[2] == 608 and loose.hi[2] == 585

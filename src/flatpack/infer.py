@@ -174,6 +174,11 @@ def make_drafts(analysis) -> list[Draft]:
     return drafts
 
 
+def _box_overlap(a: Draft, b: Draft) -> float:
+    """The volume (mm^3) the boxes of a and b share."""
+    return float(np.prod(np.clip(np.minimum(a.hi, b.hi) - np.maximum(a.lo, b.lo), 0, None)))
+
+
 def shape_curved_trims(drafts: list[Draft], analysis, tol: float, diags: list) -> list[Draft]:
     """A trim that is a thinly filled block (a curved piece in its bounding box: the bent
     end of a leg, a quarter of the rim under a round top) is no block a workshop could cut:
@@ -181,7 +186,9 @@ def shape_curved_trims(drafts: list[Draft], analysis, tol: float, diags: list) -
     part it belongs to instead: the part reaches over it along its length (a leg down
     through its bent foot to the floor) or across its plane (a round top out to its rim),
     and trims that touch nothing else but it (the pads under that foot) go with it.  So
-    are the pieces of the rim under a round top.  Returns the drafts left."""
+    are the pieces of the rim under a round top.  A trim lying mostly inside another
+    part's box (a collar cut out of a leg, a bead inside a turned foot) is that part's
+    already and goes.  Returns the drafts left."""
     parse = analysis.parse
     prims = parse.graph.primitives
     host_of = {a: b for a, b, src in parse.joints if src == "attachment"}
@@ -198,15 +205,28 @@ def shape_curved_trims(drafts: list[Draft], analysis, tol: float, diags: list) -
         beside = d.lo[2] >= h.lo[2] - tol and d.hi[2] <= h.hi[2] + tol
         return under or beside
 
-    curved = [pid for pid, d in sorted(by_prim.items())
-              if d.name == PARSE_TRIM and host_of.get(pid) in by_prim
-              and (prims.by_id(pid).fill < CURVED_FILL or rim(d, by_prim[host_of[pid]]))]
-    if not curved:
-        return drafts
     gone: set = set()
+    # a bead or collar the lexer cut out of a part lies mostly inside another part's box:
+    # it is that part's material already
+    for _, d in sorted(by_prim.items()):
+        if d.name != PARSE_TRIM or d.key in gone:
+            continue
+        vol = float(np.prod(d.size))
+        inside = [e for e in drafts if e is not d and e.key not in gone
+                  and _box_overlap(d, e) >= 0.5 * vol > 0]
+        if inside:
+            e = max(inside, key=lambda f: _box_overlap(d, f))
+            gone.add(d.key)
+            _diag(diags, "I131", f"{d.key} (a small piece {_box_overlap(d, e) / vol:.0%} inside "
+                                 f"{e.key}) is part of {e.key} ({e.name})", [d.key, e.key])
+    curved = [pid for pid, d in sorted(by_prim.items())
+              if d.name == PARSE_TRIM and host_of.get(pid) in by_prim and d.key not in gone
+              and by_prim[host_of[pid]].key not in gone
+              and (prims.by_id(pid).fill < CURVED_FILL or rim(d, by_prim[host_of[pid]]))]
     for pid in curved:
         d, h = by_prim[pid], by_prim[host_of[pid]]
         pieces = [d] + [e for e in drafts if e.name == PARSE_TRIM and e is not d
+                        and e.key not in gone
                         and host_of.get(e.primitives[0] if e.primitives else None) == host_of[pid]
                         and _touch(e, d, tol) and not _touch(e, h, tol)
                         and not any(_touch(e, f, tol) for f in drafts
@@ -588,7 +608,7 @@ def close_support_gaps(drafts: list[Draft], joints: list[Joint], pitch: float,
             if e is d:
                 continue
             gap = float(e.lo[2] - d.hi[2])
-            if not (-0.1 < gap <= 2.0 * pitch):
+            if not (-0.1 < gap <= 2.0 * pitch or gap > 0 and _band_beside(d, e, drafts, pitch)):
                 continue
             ov = np.clip(np.minimum(d.hi[:2], e.hi[:2]) - np.maximum(d.lo[:2], e.lo[:2]), 0, None)
             if float(np.prod(ov)) >= 0.5 * cross and (best is None or gap < best[0]):
@@ -601,6 +621,18 @@ def close_support_gaps(drafts: list[Draft], joints: list[Joint], pitch: float,
         if gap > 0.5:
             _diag(diags, "I125", f"{d.key} ({d.name}) lengthened {gap:.0f} mm to carry "
                                  f"{e.key} ({e.name}), which it stopped short of", (d.key, e.key))
+
+
+def _band_beside(d: Draft, e: Draft, drafts: list[Draft], pitch: float) -> bool:
+    """Does a rail or apron beside support d (touching it) span the gap up to e, from
+    below d's top to e's underside?  Then the gap lies inside the frame (a leg ending
+    inside the apron band of a thin top), and d reaches e within the piece's outline."""
+    for f in drafts:
+        if f is d or f is e or f.lo[2] > d.hi[2] or f.hi[2] < e.lo[2] - pitch:
+            continue
+        if _touch(f, d, pitch) and _touch(f, e, pitch):
+            return True
+    return False
 
 
 MIN_CONTACT_MM = 10.0  # an 8 mm dowel with a millimetre of wall either side
@@ -677,6 +709,8 @@ def join_islands(drafts: list[Draft], joints: list[Joint], tol: float, diags: li
                     area = _contact_area(x, y, c[0], tol)
                     if holds(x, y, c[0]) and (best is None or area > best[0]):
                         best = (area, x, y, c)
+        if best is None and _slide_onto_a_holder(drafts, find, holds, tol, diags):
+            continue
         if best is None:
             break
         _, x, y, (axis, side) = best
@@ -685,6 +719,53 @@ def join_islands(drafts: list[Draft], joints: list[Joint], tol: float, diags: li
         comp[find(x.key)] = find(y.key)
         _diag(diags, "I126", f"{x.key} ({x.name}) joined to {y.key} ({y.name}), which it touches: "
                              "the derivation left it apart from the rest", (x.key, y.key))
+
+
+def _slide_onto_a_holder(drafts: list[Draft], find, holds, tol: float, diags: list) -> bool:
+    """A part left on its own because it rests across the joint line of two others (a
+    plinth strip under both a side and the bottom, 8 mm on each) is slid across, by less
+    than its width, until it lies wholly on one of them: the smallest slide that
+    gives a contact a connector can hold, without running into any part.  Returns
+    whether a part moved."""
+    sizes: dict = {}
+    for d in drafts:
+        sizes[find(d.key)] = sizes.get(find(d.key), 0) + 1
+    main = max(sizes, key=lambda k: (sizes[k], k))
+    best = None
+    for d in drafts:
+        if find(d.key) == main or sizes[find(d.key)] > 1 or d.name in UNGLUED:
+            continue
+        for e in drafts:
+            if find(e.key) != main or e.name in UNGLUED:
+                continue
+            c = contact_axis(d, e, tol)
+            if c is None:
+                continue
+            for u in (k for k in range(3) if k != c[0]):
+                for shift in (float(e.lo[u] - d.lo[u]), float(e.hi[u] - d.hi[u])):
+                    if not 0 < abs(shift) < float(d.size[u]):
+                        continue
+                    step = np.eye(3)[u] * shift
+                    moved = replace(d, lo=d.lo + step, hi=d.hi + step)
+                    if not holds(moved, e, c[0]) or any(
+                            f is not d and float(np.min(np.minimum(moved.hi, f.hi)
+                                                        - np.maximum(moved.lo, f.lo))) > 0.1
+                            for f in drafts):
+                        continue
+                    area = _contact_area(moved, e, c[0], tol)
+                    # the smallest slide; then the larger contact; then toward the middle
+                    key = (round(abs(shift), 1), -round(area), abs(float(moved.centre[u])), d.key)
+                    if best is None or key < best[0]:
+                        best = (key, d, u, shift, e)
+    if best is None:
+        return False
+    _, d, u, shift, e = best
+    d.lo[u] += shift
+    d.hi[u] += shift
+    _diag(diags, "I132", f"{d.key} ({d.name}) slid {abs(shift):.0f} mm along {'xyz'[u]} to rest "
+                         f"wholly on {e.key} ({e.name}): it lay across a joint line, on too "
+                         "little of either part to be fixed", (d.key, e.key))
+    return True
 
 
 def _close_onto(x: Draft, y: Draft, axis: int, side: int) -> None:
@@ -803,9 +884,11 @@ def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list,
             for k, s in _section_sizes(d):
                 if (i, k) not in held:
                     sys.size(i, k, s, f"{d.key} section")
-    # 2. the floor
+    # 2. the floor; a part the joints stand on another (a divider grown down into the
+    # plinth block it stands on) is not on it
+    resting = {j.a for j in joints if j.axis == 2 and j.side > 0}
     for i, d in enumerate(drafts):
-        if d.lo[2] - lo_all[2] <= tol:
+        if d.lo[2] - lo_all[2] <= tol and d.key not in resting:
             sys.fix(i, False, 2, 0.0, f"{d.key} on the floor")
     # 3. butt joints: a starts where b ends; a's own measurement of that face is the
     # voxels it grew into b, so it does not count (nor does it make faces coplanar)
