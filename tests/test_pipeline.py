@@ -298,3 +298,22 @@ def test_panel_faces_are_found_on_a_mesh_wound_inside_out(inverted):
     assert len(sides) == 2
     for p, (lo, hi) in zip(sides, parts[:2]):
         assert abs(p.lo_mm[0] - lo[0]) < 0.5 and abs(p.hi_mm[0] - hi[0]) < 0.5, (p.lo_mm, p.hi_mm)
+
+
+def test_an_object_standing_free_in_a_shelf_is_left_out_of_the_primitives():
+    from flatpack.lex import lex
+    # a vase drawn floating 30 mm above the shelf it stands on touches nothing of the
+    # piece: it is no part of the kit
+    W, D, H, T = 800.0, 300.0, 900.0, 18.0
+    parts = [((-W / 2, 0, 0), (-W / 2 + T, D, H)), ((W / 2 - T, 0, 0), (W / 2, D, H)),
+             ((-W / 2 + T, 0, 0), (W / 2 - T, D, T)), ((-W / 2 + T, 0, H - T), (W / 2 - T, D, H)),
+             ((-W / 2 + T, 0, 450), (W / 2 - T, D, 450 + T))]
+    vase = ((-40.0, 100.0, 500.0), (0.0, 140.0, 620.0))
+    for with_vase in (False, True):
+        boxes = parts + ([vase] if with_vase else [])
+        mesh = trimesh.util.concatenate([trimesh.creation.box(
+            bounds=np.array([lo, hi], float)) for lo, hi in boxes])
+        placed = _placed(mesh)
+        prims = lex(voxelize(placed), mesh=placed)
+        assert len(prims.items) == len(parts)
+        assert any("touching nothing" in n for n in prims.notes) == with_vase

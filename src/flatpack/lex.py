@@ -313,6 +313,8 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
     items, handles, absorbed, noise = _leftovers(filled, items)
     items += [_make_handle(len(items) + 1 + j, h, grid) for j, h in enumerate(handles)]
     items = [replace(p, id=i) for i, p in enumerate(items, start=1)]
+    items, props = drop_separate_objects(items, grid)
+    items = [replace(p, id=i) for i, p in enumerate(items, start=1)]
     if planes is not None:
         items = [refine_box(p, grid, planes) for p in items]
     handle_vox = sum(h[2] for h in handles)
@@ -323,8 +325,48 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
         notes.append(f"{absorbed} left-over voxels joined the primitive they sit on")
     if noise:
         notes.append(f"{noise} left-over voxels belong to no part and were dropped")
+    if props:
+        notes.append(f"{props[0]} primitive(s) in {props[1]} group(s) touching nothing of the "
+                     f"piece ({props[2]:.1%} of the voxels: an object set in or beside it) "
+                     "were left out")
     return Primitives(grid=grid, items=tuple(items), handle_voxels=handle_vox,
                       filled_voxels=total, notes=tuple(notes))
+
+
+def drop_separate_objects(items: list, grid: VoxelGrid, share: float = 0.02):
+    """Primitives that touch nothing of the piece (a vase or a box of books standing in a
+    shelf, a lamp on a desk, drawn floating a little above it): groups of primitives in
+    contact with each other only, together under ``share`` of the filled voxels, while
+    the largest group holds more than half.  Returns (items kept, (primitives dropped,
+    groups, their share of the voxels)) or (items, None)."""
+    from .contacts import contact_pairs  # the contact test of the primitive graph
+
+    if len(items) < 2:
+        return items, None
+    prims = Primitives(grid=grid, items=tuple(items), handle_voxels=0, filled_voxels=0)
+    comp = {p.id: p.id for p in items}
+
+    def find(k):
+        while comp[k] != k:
+            comp[k] = comp[comp[k]]
+            k = comp[k]
+        return k
+
+    for a, b in contact_pairs(prims):
+        comp[find(a)] = find(b)
+    size: dict = {}
+    for p in items:
+        size[find(p.id)] = size.get(find(p.id), 0) + p.voxels
+    total = sum(size.values())
+    main = max(size, key=lambda k: (size[k], -k))
+    if len(size) < 2 or size[main] <= 0.5 * total:
+        return items, None
+    small = {k for k, v in size.items() if k != main and v < share * total}
+    if not small or sum(size[k] for k in small) >= share * total:
+        return items, None
+    kept = [p for p in items if find(p.id) not in small]
+    gone = len(items) - len(kept)
+    return kept, (gone, len(small), sum(size[k] for k in small) / max(total, 1))
 
 
 def merge_pairs(items: list, merged) -> list:
