@@ -80,6 +80,7 @@ def test_every_problem_is_reported_with_its_rule_and_field(tmp_path):
     bad = bad.replace('mirror = [["a", "b", "x"], ["b", "a", "x"]]', 'mirror = [["a", "b", "x"], [["b"], "a", "x"]]')
     bad = bad.replace('[joints]', '[joints]\nextra = 1')
     bad = bad.replace('h = ["h"]', 'h = ["h", "plank"]')
+    bad = bad.replace('"has_neighbour(a, h|v, above)"', '"has_neighbour(a, h|w, above)"')
     with pytest.raises(GrammarError) as info:
         load_grammar(_write(tmp_path, bad))
     problems = info.value.problems
@@ -94,6 +95,8 @@ def test_every_problem_is_reported_with_its_rule_and_field(tmp_path):
         "rule 2.mirror[1]: use [missing, source, axis]",
         "[joints].extra: unknown field",
         "[tokens].h: unknown primitive kind 'plank'",
+        # a symbol of no kind the grammar knows: the relation could never be true
+        "rule 2.relations: 'has_neighbour(a, h|w, above)': 'h|w' is not a valid symbol",
     ]
     for e in expected:
         assert e in text, f"missing {e!r} in:\n{text}"

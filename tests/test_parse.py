@@ -140,13 +140,14 @@ terminals = ["p", "q"]
 
 [tokens]
 p = ["h"]
-q = ["v"]
+q = ["h"]
 
 [[rules]]
 id = "1"
 lhs = "S"
-comment = "needs a v that is not there"
+comment = "needs a panel both above and below the rest: never true, and only a search finds that out"
 rhs = { x = "X", q = "q" }
+relations = ["below(x, q)", "above(x, q)"]
 
 [[rules]]
 id = "2"
@@ -308,3 +309,52 @@ def test_legs_at_the_four_compass_points_pair_across_both_axes():
     assert res.ok, res.reason
     assert {res.labels[k] for k in (2, 3, 4, 5)} == {"leg"}
     assert "t6b" in res.derivation and "t6" in res.derivation
+
+
+UNUSABLE = """
+[grammar]
+name = "test-unusable"
+start = "S"
+nonterminals = ["S", "X", "Y"]
+terminals = ["p", "q"]
+
+[tokens]
+p = ["h"]
+q = ["v"]
+
+[[rules]]
+id = "1"
+lhs = "S"
+comment = "a panel"
+rhs = { x = "X" }
+
+[[rules]]
+id = "2"
+lhs = "S"
+comment = "a panel and a Y, which nothing in the model can be"
+rhs = { x = "X", y = "Y" }
+
+[[rules]]
+id = "3"
+lhs = "X"
+comment = "any panel"
+rhs = { a = "p" }
+
+[[rules]]
+id = "4"
+lhs = "Y"
+comment = "needs a vertical panel"
+rhs = { b = "q" }
+"""
+
+
+def test_rules_no_derivation_could_use_are_not_tried(tmp_path):
+    path = tmp_path / "test-unusable.toml"
+    path.write_text(UNUSABLE, encoding="utf-8")
+    g = load_grammar(path)
+    graph = graph_from_boxes([("h", (0, 0, 0), (20, 6, 2))]).main
+    tracer = P.Tracer(g, graph, _budget(steps=1000, seconds=10))
+    assert tracer.untakeable(tracer.initial()) == []
+    assert sorted(r.id for r in tracer.rules) == ["1", "3"]
+    res = P.parse_graph(g, graph, _budget(steps=1000, seconds=10))
+    assert res.ok and res.derivation == ["3", "1"]

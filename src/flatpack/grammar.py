@@ -48,7 +48,7 @@ PREDICATES = {
     "sticks_out": (1, ("side",)), "nearest": (2, ("side",)), "settled": (1, ("side",)),
     "nearest_not": (1, ("symbol", "side")),
     "touches": (2, ()), "reaches": (3, ()), "bridges": (1, ("symbol",)), "rail": (1, ()),
-    "under": (1, ("symbol",)), "stands_on": (1, ("symbol",)),
+    "under": (1, ("symbol",)), "stands_on": (1, ("symbol",)), "shallower": (1, ("symbol",)),
 }
 AXES = ("x", "y", "z")
 PLANES = ("xy", "xz", "yz")
@@ -254,7 +254,7 @@ def _build(data: dict, path: str, sha: str, problems: list[str]) -> Grammar | No
         raw_rules = []
     seen_ids = set()
     for idx, r in enumerate(raw_rules):
-        rule = _build_rule(r, idx, nts, terms, problems)
+        rule = _build_rule(r, idx, nts, terms, problems, set(supertypes.values()))
         if rule is None:
             continue
         if rule.id in seen_ids:
@@ -295,7 +295,7 @@ RULE_FIELDS = {"id", "lhs", "rhs", "contacts", "relations", "joints", "labels", 
                "mirror", "complete", "comment", "families", "fallback", "collect"}
 
 
-def _build_rule(r, idx, nts, terms, problems) -> Rule | None:
+def _build_rule(r, idx, nts, terms, problems, sups=frozenset()) -> Rule | None:
     if not isinstance(r, dict):
         problems.append(f"rules[{idx}]: must be a table")
         return None
@@ -359,7 +359,7 @@ def _build_rule(r, idx, nts, terms, problems) -> Rule | None:
             ok = ((kind == "axis" and lit in AXES) or (kind == "plane" and lit in PLANES)
                   or (kind == "side" and lit in SIDES)
                   or (kind == "symbol" and all(
-                      alt in nts or alt in terms or alt == "*" or re.fullmatch(r"[a-z]+", alt)
+                      alt in nts or alt in terms or alt in sups or alt == "*"
                       for alt in lit.split("|"))))
             if not ok:
                 problems.append(f"{where}.relations: {text!r}: {lit!r} is not a valid {kind}")

@@ -273,7 +273,8 @@ class Tracer:
     def __init__(self, grammar: Grammar, graph: PrimitiveGraph, budget: Budget,
                  fallback: bool = False):
         self.g = grammar
-        self.rules = tuple(r for r in augment(grammar) if fallback or not r.fallback)
+        self.all_rules = tuple(r for r in augment(grammar) if fallback or not r.fallback)
+        self.rules = self.all_rules
         self.nonterminals = set(grammar.nonterminals)
         self.graph = graph
         self.geo = Geometry(graph)
@@ -291,17 +292,7 @@ class Tracer:
         # which rules consume each nonterminal, and whether each use needs the node to
         # touch a terminal of some symbol (a dead node -- one no rule can ever take -- is
         # never made: the search would explore every subset of such nodes)
-        self.consumers: dict = {}
-        for r in self.rules:
-            for name, sym in r.rhs:
-                if sym not in self.nonterminals:
-                    continue
-                needs = []
-                for a, b in r.contacts:
-                    other = b if a == name else a if b == name else None
-                    if other is not None and r.symbol(other) not in self.nonterminals:
-                        needs.append(r.symbol(other))
-                self.consumers.setdefault(sym, []).append((r, needs))
+        self._index_consumers()
         # a collecting rule makes one list node; a second one of the same symbol is dead
         # unless some rule takes two nodes of that symbol
         multi = set()
@@ -401,6 +392,12 @@ class Tracer:
         out = {k: v for k, v in nodes.items() if k not in attached}
         self._touch.clear()  # a host keeps its id, not its primitives
         for t, h in attached.items():
+            seen = {t}
+            while h in attached and h not in seen:  # a piece attached to a piece: its host
+                seen.add(h)
+                h = attached[h]
+            if h not in out:
+                continue  # a ring of pieces: none is a host
             host, piece = out[h], nodes[t]
             out[h] = PNode(nid=host.nid, sym=host.sym, prims=host.prims | piece.prims,
                            lo=tuple(min(a, b) for a, b in zip(host.lo, piece.lo)),
@@ -412,8 +409,65 @@ class Tracer:
     def key(nodes):
         return frozenset((n.sym, n.prims) for n in nodes.values())
 
+    def _index_consumers(self) -> None:
+        """Which rules consume each nonterminal, and whether each use needs the node to
+        touch a terminal of some symbol."""
+        self.consumers: dict = {}
+        for r in self.rules:
+            for name, sym in r.rhs:
+                if sym not in self.nonterminals:
+                    continue
+                needs = []
+                for a, b in r.contacts:
+                    other = b if a == name else a if b == name else None
+                    if other is not None and r.symbol(other) not in self.nonterminals:
+                        needs.append(r.symbol(other))
+                self.consumers.setdefault(sym, []).append((r, needs))
+
+    def _prune_rules(self, nodes) -> None:
+        """Keep only the rules some derivation could use.  A rule can fire when each of its
+        required terminal positions has a primitive that may fill it and each nonterminal
+        of its right side can be made; it is of use when its left side is the start or
+        the right side of a rule of use.  A desk grammar's hutch rules, on a table with
+        nothing that could be a hutch's side, then never make a hutch compartment the
+        search would carry about (ikea liden)."""
+        filled = {(r.id, name) for x in nodes.values() for r, name, _ in self.positions[x.nid]}
+
+        def terminals_ok(r):
+            return all(sym in self.nonterminals or name in r.optional or (r.id, name) in filled
+                       for name, sym in r.rhs)
+
+        made: set = set()  # nonterminals some firable rule makes
+        changed = True
+        while changed:
+            changed = False
+            for r in self.all_rules:
+                if r.lhs not in made and terminals_ok(r) and all(
+                        sym not in self.nonterminals or sym in made or name in r.optional
+                        for name, sym in r.rhs):
+                    made.add(r.lhs)
+                    changed = True
+        if self.g.start not in made:
+            return  # no derivation at all: the search runs, to say what came nearest
+        firable = [r for r in self.all_rules if terminals_ok(r) and all(
+            sym not in self.nonterminals or sym in made or name in r.optional
+            for name, sym in r.rhs)]
+        wanted, used = {self.g.start}, set()
+        changed = True
+        while changed:
+            changed = False
+            for r in firable:
+                if r.id not in used and r.lhs in wanted:
+                    used.add(r.id)
+                    wanted |= {sym for _, sym in r.rhs if sym in self.nonterminals}
+                    changed = True
+        self.rules = tuple(r for r in self.all_rules if r.id in used)
+        self._index_consumers()
+
     # -- fail fast: a primitive no rule can ever take
     STATIC_UNARY = ("on_floor", "off_floor", "near_top", "tall", "long", "centred", "low", "rail")
+    # about the node and its neighbours' kinds: true on the primitives as they are, or never
+    NEIGHBOUR_UNARY = ("shallower",)
 
     def untakeable(self, nodes) -> list:
         """Primitives that no position of any rule accepts: wrong kind, or a relation of
@@ -421,11 +475,12 @@ class Tracer:
         No derivation can exist while one is left; the search is not started."""
         positions = []
         self.position_needs = {}
-        for r in self.rules:
+        st0 = State(nodes)
+        for r in self.all_rules:
             for name, sym in r.rhs:
                 if sym in self.nonterminals:
                     continue
-                unary = [x for x in r.relations if x.name in self.STATIC_UNARY
+                unary = [x for x in r.relations if x.name in self.STATIC_UNARY + self.NEIGHBOUR_UNARY
                          and x.nodes == (name,)]
                 positions.append((r, sym, name, unary))
                 needs = []
@@ -438,9 +493,15 @@ class Tracer:
         self.positions = {}
         for x in nodes.values():
             mine = [(r, name, sym) for r, sym, name, unary in positions
-                    if self.accepts(sym, x) and all(self.relation(u, {name: x}, None) for u in unary)]
+                    if self.accepts(sym, x) and all(self.relation(u, {name: x}, st0) for u in unary)]
             self.positions[x.nid] = mine
             if not mine:
+                out.append(x)
+        self._prune_rules(nodes)
+        for x in nodes.values():
+            self.positions[x.nid] = [(r, name, sym) for r, name, sym in self.positions[x.nid]
+                                     if r in self.rules]
+            if not self.positions[x.nid] and x not in out:
                 out.append(x)
         self._leaf_only()
         return out
@@ -664,6 +725,16 @@ class Tracer:
             return any(sym_ok(n) and g.below(n, node)
                        and any((n.hi[k] - n.lo[k]) >= 3 * (node.hi[k] - node.lo[k]) for k in (0, 1))
                        for n in self.neighbours(st, node))
+        if name == "shallower":
+            # a stands on a neighbour below it a quarter deeper or more: a hutch on the
+            # back of a desk top, not the upper frame of a table as deep as its lower shelf
+            node = a[0]
+            if node.generated:
+                return True
+            sym_ok = self._sym_test(lit[0])
+            return any(sym_ok(n) and g.below(n, node)
+                       and node.hi[1] - node.lo[1] <= 0.75 * (n.hi[1] - n.lo[1])
+                       for n in self.neighbours(st, node))
         if name == "under":
             node = a[0]
             sym_ok = self._sym_test(lit[0])
@@ -854,7 +925,7 @@ class Tracer:
                 "between", "within", "overlaps", "level", "smaller", "mirror", "at_back",
                 "at_front", "covers", "precedes", "touches", "reaches", "on_floor",
                 "off_floor", "near_top", "tall", "long", "centred", "low", "rail",
-                "has_neighbour", "bounded", "bridges", "under", "stands_on"}
+                "has_neighbour", "bounded", "bridges", "under", "stands_on", "shallower"}
 
     def _leaf_only(self):
         """Primitives that only rules of terminals (leaf rules) can take.  Such a rule's
