@@ -248,3 +248,17 @@ def test_bought_parts_of_one_size_to_the_millimetre_are_one_hardware_line():
     kit = Kit(name="k", object_type="table", source={}, grammar={}, parts=(
         brace("P1", 387.861), brace("P2", 387.6)), connectors=(), steps=())
     assert kit.hardware() == [{"type": "stretcher-388x252", "count": 2}]
+
+
+def test_holes_crossing_in_a_thin_leg_collide():
+    from flatpack.joints import _collide
+    from flatpack.kitmodel import Hole
+    size = (370.0, 15.0, 15.0)  # a 15 mm square leg
+    front = Hole(face="front", position_mm=(349.5, 0.0, 7.5), axis=(0.0, 1.0, 0.0),
+                 diameter_mm=8.0, depth_mm=13.0, connector="C1", through=False, kind="drill")
+    side = Hole(face="bottom", position_mm=(349.5, 7.5, 0.0), axis=(0.0, 0.0, 1.0),
+                diameter_mm=8.0, depth_mm=13.0, connector="C2", through=False, kind="drill")
+    lower = Hole(face="bottom", position_mm=(320.0, 7.5, 0.0), axis=(0.0, 0.0, 1.0),
+                 diameter_mm=8.0, depth_mm=13.0, connector="C3", through=False, kind="drill")
+    assert _collide(front, side, size) and _collide(side, front, size)
+    assert not _collide(front, lower, size)

@@ -215,7 +215,7 @@ class HoleSink:
                     kind=kind)
         mine = self.holes.get(key, []) + [h for k2, h in pending if k2 == key]
         for h in mine:
-            if _collide(h, hole, extent):
+            if _collide(h, hole, fr.size):
                 if not optional and (h.connector != cid or h.diameter_mm != dia):
                     self.problems.append(f"{key}: holes of {h.connector} and {cid} collide")
                 return None
@@ -236,18 +236,31 @@ def _span(h: Hole, k: int, extent: float) -> tuple[float, float]:
     return (0.0, h.depth_mm) if h.axis[k] > 0 else (extent - h.depth_mm, extent)
 
 
-def _collide(h: Hole, g: Hole, extent: float) -> bool:
-    """Two holes on parallel axes (the same face or the two opposite ones) that overlap
-    across the axis within 1 mm and along it (a dowel from below into a cam housing
-    from above)."""
+def _hole_box(h: Hole, size) -> tuple[np.ndarray, np.ndarray]:
+    """The box a hole occupies in its part (part frame): its depth along its axis, its
+    diameter across."""
+    k = int(np.argmax(np.abs(h.axis)))
+    p = np.array(h.position_mm, dtype=float)
+    lo, hi = p - h.diameter_mm / 2, p + h.diameter_mm / 2
+    lo[k], hi[k] = _span(h, k, float(size[k]))
+    return lo, hi
+
+
+def _collide(h: Hole, g: Hole, size) -> bool:
+    """Two holes that run into each other: on parallel axes (the same face or the two
+    opposite ones), overlapping across the axis within 1 mm and along it (a dowel from
+    below into a cam housing from above); or on crossing axes, their boxes overlapping
+    with a millimetre to spare (two dowels into a thin leg from its front and its side at
+    one height, which would cut it apart)."""
     k = int(np.argmax(np.abs(g.axis)))
     if int(np.argmax(np.abs(h.axis))) != k:
-        return False
+        (alo, ahi), (blo, bhi) = _hole_box(h, size), _hole_box(g, size)
+        return bool(np.all(np.minimum(ahi, bhi) - np.maximum(alo, blo) > -1.0))
     o = [j for j in range(3) if j != k]
     if math.dist([h.position_mm[j] for j in o], [g.position_mm[j] for j in o]) \
             >= (h.diameter_mm + g.diameter_mm) / 2 + 1.0:
         return False
-    (a0, a1), (b0, b1) = _span(h, k, extent), _span(g, k, extent)
+    (a0, a1), (b0, b1) = _span(h, k, float(size[k])), _span(g, k, float(size[k]))
     return min(a1, b1) > max(a0, b0)
 
 
