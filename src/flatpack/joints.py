@@ -151,6 +151,7 @@ class HoleSink:
     parts: dict  # key -> Draft
     holes: dict = field(default_factory=dict)
     problems: list = field(default_factory=list)
+    notes: list = field(default_factory=list)  # what the assembler must know
 
     def add(self, key: str, point_kit, axis_kit, dia: float, depth: float, cid: str,
             kind: str = "drill", optional: bool = False) -> bool:
@@ -214,8 +215,22 @@ class HoleSink:
                     depth_mm=round(float(depth), 3), connector=cid, through=bool(through),
                     kind=kind)
         mine = self.holes.get(key, []) + [h for k2, h in pending if k2 == key]
+        if not through:
+            # a blind hole that would meet one from another face (two dowels into a thin
+            # leg from its front and its side) stops a millimetre short of it, if at least
+            # half of it is left: the dowel is cut to length
+            short = min((_depth_clear_of(hole, h, fr.size) for h in mine
+                         if _crossing(h, hole) and _collide(h, hole, fr.size)), default=None)
+            if short is not None and short >= 0.5 * depth:
+                hole = replace(hole, depth_mm=round(float(short), 3))
         for h in mine:
             if _collide(h, hole, fr.size):
+                if _crossing(h, hole) and not optional:
+                    # no room to stagger or shorten it: the dowels meet inside the part,
+                    # and are cut to fit when it is put together
+                    self.notes.append(f"{key}: holes of {h.connector} and {cid} meet inside it: "
+                                      "cut the dowels to fit")
+                    continue
                 if not optional and (h.connector != cid or h.diameter_mm != dia):
                     self.problems.append(f"{key}: holes of {h.connector} and {cid} collide")
                 return None
@@ -246,6 +261,19 @@ def _hole_box(h: Hole, size) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
+def _crossing(h: Hole, g: Hole) -> bool:
+    return int(np.argmax(np.abs(h.axis))) != int(np.argmax(np.abs(g.axis)))
+
+
+def _depth_clear_of(g: Hole, h: Hole, size) -> float:
+    """How deep g may go from its face and stop a millimetre short of h's box."""
+    k = int(np.argmax(np.abs(g.axis)))
+    hlo, hhi = _hole_box(h, size)
+    if g.axis[k] > 0:
+        return float(hlo[k]) - 1.0
+    return float(size[k]) - float(hhi[k]) - 1.0
+
+
 def _collide(h: Hole, g: Hole, size) -> bool:
     """Two holes that run into each other: on parallel axes (the same face or the two
     opposite ones), overlapping across the axis within 1 mm and along it (a dowel from
@@ -253,7 +281,7 @@ def _collide(h: Hole, g: Hole, size) -> bool:
     with a millimetre to spare (two dowels into a thin leg from its front and its side at
     one height, which would cut it apart)."""
     k = int(np.argmax(np.abs(g.axis)))
-    if int(np.argmax(np.abs(h.axis))) != k:
+    if _crossing(h, g):
         (alo, ahi), (blo, bhi) = _hole_box(h, size), _hole_box(g, size)
         return bool(np.all(np.minimum(ahi, bhi) - np.maximum(alo, blo) > -1.0))
     o = [j for j in range(3) if j != k]
@@ -532,6 +560,8 @@ class Joiner:
             self.by_joint[(j.a, j.b)] = made
         for p in self.sink.problems:
             self.diags.append({"code": "W301", "stage": "joints", "message": p, "parts": []})
+        for p in self.sink.notes:
+            self.diags.append({"code": "I302", "stage": "joints", "message": p, "parts": []})
 
     def _hinge_wall(self, door: Draft, wall: Draft) -> bool:
         """The wall on the door's hinge side."""
