@@ -1301,7 +1301,16 @@ def _qualify(drafts: list[Draft]) -> None:
     for ds in by_name.values():
         if len(ds) == 2 and not any(d.qualifier for d in ds):
             a, b = sorted(ds, key=lambda d: d.centre[0])
-            if abs(a.centre[0] - b.centre[0]) > 1:
+            # two of one name turned differently (a plinth's front board and its side
+            # strip): each is named by the side of the piece it faces, not left and right
+            turned = {int(np.argmin(d.size)) for d in ds} == {0, 1}
+            if turned:
+                for d in ds:
+                    if int(np.argmin(d.size)) == 1:
+                        d.qualifier = "front" if d.centre[1] < 0 else "back"
+                    else:
+                        d.qualifier = "left" if d.centre[0] < 0 else "right"
+            elif abs(a.centre[0] - b.centre[0]) > 1:
                 a.qualifier, b.qualifier = "left", "right"
             else:
                 a, b = sorted(ds, key=lambda d: d.centre[2])
