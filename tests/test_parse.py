@@ -131,36 +131,27 @@ def test_example_steps_list_every_part_once(analyses, name):
 
 # ---------------------------------------------------------------- the search and its limits
 
-PATHOLOGICAL = """
-[grammar]
-name = "test-pathological"
-start = "S"
-nonterminals = ["S", "X"]
-terminals = ["p", "q"]
+def _test_grammar(name, nonterminals, tokens, rules) -> str:
+    """A grammar file's text: tokens {terminal: kind}, rules [(id, lhs, rhs, relations)]."""
+    lines = ["[grammar]", f'name = "{name}"', 'start = "S"',
+             f"nonterminals = {list(nonterminals)!r}".replace("'", '"'),
+             f"terminals = {list(tokens)!r}".replace("'", '"'), "", "[tokens]"]
+    lines += [f'{t} = ["{k}"]' for t, k in tokens.items()]
+    for rid, lhs, rhs, relations in rules:
+        body = ", ".join(f'{n} = "{sym}"' for n, sym in rhs.items())
+        lines += ["", "[[rules]]", f'id = "{rid}"', f'lhs = "{lhs}"', f'comment = "rule {rid}"',
+                  f"rhs = {{ {body} }}" if body else "rhs = {}"]
+        if relations:
+            lines.append(f"relations = {list(relations)!r}".replace("'", '"'))
+    return "\n".join(lines) + "\n"
 
-[tokens]
-p = ["h"]
-q = ["h"]
 
-[[rules]]
-id = "1"
-lhs = "S"
-comment = "needs a panel both above and below the rest: never true, and only a search finds that out"
-rhs = { x = "X", q = "q" }
-relations = ["below(x, q)", "above(x, q)"]
-
-[[rules]]
-id = "2"
-lhs = "X"
-comment = "any panel"
-rhs = { a = "p" }
-
-[[rules]]
-id = "3"
-lhs = "X"
-comment = "any two groups: every set partition of the panels is a state"
-rhs = { a = "X", b = "X" }
-"""
+# S needs a panel both above and below the rest: never true, and only a search finds
+# that out; X is any panel, or any two groups (every set partition of the panels is a state)
+PATHOLOGICAL = _test_grammar("test-pathological", ["S", "X"], {"p": "h", "q": "h"}, [
+    ("1", "S", {"x": "X", "q": "q"}, ["below(x, q)", "above(x, q)"]),
+    ("2", "X", {"a": "p"}, []),
+    ("3", "X", {"a": "X", "b": "X"}, [])])
 
 
 def _stack(n):
@@ -311,41 +302,13 @@ def test_legs_at_the_four_compass_points_pair_across_both_axes():
     assert "t6b" in res.derivation and "t6" in res.derivation
 
 
-UNUSABLE = """
-[grammar]
-name = "test-unusable"
-start = "S"
-nonterminals = ["S", "X", "Y"]
-terminals = ["p", "q"]
-
-[tokens]
-p = ["h"]
-q = ["v"]
-
-[[rules]]
-id = "1"
-lhs = "S"
-comment = "a panel"
-rhs = { x = "X" }
-
-[[rules]]
-id = "2"
-lhs = "S"
-comment = "a panel and a Y, which nothing in the model can be"
-rhs = { x = "X", y = "Y" }
-
-[[rules]]
-id = "3"
-lhs = "X"
-comment = "any panel"
-rhs = { a = "p" }
-
-[[rules]]
-id = "4"
-lhs = "Y"
-comment = "needs a vertical panel"
-rhs = { b = "q" }
-"""
+# S is a panel, or a panel and a Y, which nothing in the model can be (Y needs a
+# vertical panel)
+UNUSABLE = _test_grammar("test-unusable", ["S", "X", "Y"], {"p": "h", "q": "v"}, [
+    ("1", "S", {"x": "X"}, []),
+    ("2", "S", {"x": "X", "y": "Y"}, []),
+    ("3", "X", {"a": "p"}, []),
+    ("4", "Y", {"b": "q"}, [])])
 
 
 def test_rules_no_derivation_could_use_are_not_tried(tmp_path):

@@ -37,6 +37,7 @@ from .catalog import CATALOG_DIR
 from .config import Config
 from .constants import TOL
 from .errors import FabricationError, InputError, ParseError
+from .groups import Groups
 from .parse import THIN_FILL as CURVED_FILL  # a block filling less of its box is curved
 from .parse import TRIM as PARSE_TRIM
 from .solve import BoxSystem
@@ -671,14 +672,8 @@ def join_islands(drafts: list[Draft], joints: list[Joint], tol: float, diags: li
     rail, a block between two posts) are joined where they touch it face to face, the
     largest contact first, until every part hangs together or no touching pair is left.
     """
-    comp = {d.key: d.key for d in drafts}
-
-    def find(k):
-        while comp[k] != k:
-            comp[k] = comp[comp[k]]
-            k = comp[k]
-        return k
-
+    groups = Groups(d.key for d in drafts)
+    find = groups.find
     by = {d.key: d for d in drafts}
 
     def holds(x, y, axis):
@@ -695,7 +690,7 @@ def join_islands(drafts: list[Draft], joints: list[Joint], tol: float, diags: li
         # takes no connector: it does not hold the part
         if j.a in by and j.b in by and not holds(by[j.a], by[j.b], j.axis):
             continue
-        comp[find(j.a)] = find(j.b)
+        groups.join(j.a, j.b)
     while True:
         best = None
         for i, a in enumerate(drafts):
@@ -716,7 +711,7 @@ def join_islands(drafts: list[Draft], joints: list[Joint], tol: float, diags: li
         _, x, y, (axis, side) = best
         _close_onto(x, y, axis, side)
         joints.append(Joint(x.key, y.key, axis, side, "touching, joined to hold the piece together"))
-        comp[find(x.key)] = find(y.key)
+        groups.join(x.key, y.key)
         _diag(diags, "I126", f"{x.key} ({x.name}) joined to {y.key} ({y.name}), which it touches: "
                              "the derivation left it apart from the rest", (x.key, y.key))
 

@@ -33,6 +33,7 @@ from numba import njit
 from scipy import ndimage
 
 from .constants import LEX
+from .groups import Groups
 from .records import Primitive, Primitives, VoxelGrid
 
 log = logging.getLogger(__name__)
@@ -344,16 +345,10 @@ def drop_separate_objects(items: list, grid: VoxelGrid, share: float = 0.02):
     if len(items) < 2:
         return items, None
     prims = Primitives(grid=grid, items=tuple(items), handle_voxels=0, filled_voxels=0)
-    comp = {p.id: p.id for p in items}
-
-    def find(k):
-        while comp[k] != k:
-            comp[k] = comp[comp[k]]
-            k = comp[k]
-        return k
-
+    groups = Groups(p.id for p in items)
+    find = groups.find
     for a, b in contact_pairs(prims):
-        comp[find(a)] = find(b)
+        groups.join(a, b)
     size: dict = {}
     for p in items:
         size[find(p.id)] = size.get(find(p.id), 0) + p.voxels

@@ -715,25 +715,22 @@ class Tracer:
             ends = [n for n in self.neighbours(st, node) if sym_ok(n)]
             return any(max(n.c[k] for n in ends) - min(n.c[k] for n in ends)
                        >= 0.5 * (node.hi[k] - node.lo[k]) > 0 for k in range(3)) if ends else False
-        if name == "stands_on":
-            # a neighbour below, much longer than a is thick across some horizontal axis:
-            # a rail or a shelf it stands on, not a foot the size of its own end
+        if name in ("stands_on", "shallower"):
             node = a[0]
             if node.generated:
                 return True
             sym_ok = self._sym_test(lit[0])
-            return any(sym_ok(n) and g.below(n, node)
-                       and any((n.hi[k] - n.lo[k]) >= 3 * (node.hi[k] - node.lo[k]) for k in (0, 1))
-                       for n in self.neighbours(st, node))
-        if name == "shallower":
-            # a stands on a neighbour below it a quarter deeper or more: a hutch on the
-            # back of a desk top, not the upper frame of a table as deep as its lower shelf
-            node = a[0]
-            if node.generated:
-                return True
-            sym_ok = self._sym_test(lit[0])
-            return any(sym_ok(n) and g.below(n, node)
-                       and node.hi[1] - node.lo[1] <= 0.75 * (n.hi[1] - n.lo[1])
+            if name == "stands_on":
+                # a neighbour below, much longer than a is thick across some horizontal
+                # axis: a rail or a shelf it stands on, not a foot the size of its own end
+                def fits(n):
+                    return any((n.hi[k] - n.lo[k]) >= 3 * (node.hi[k] - node.lo[k]) for k in (0, 1))
+            else:
+                # a neighbour below a quarter deeper or more: a hutch on the back of a desk
+                # top, not the upper frame of a table as deep as its lower shelf
+                def fits(n):
+                    return node.hi[1] - node.lo[1] <= 0.75 * (n.hi[1] - n.lo[1])
+            return any(sym_ok(n) and g.below(n, node) and fits(n)
                        for n in self.neighbours(st, node))
         if name == "under":
             node = a[0]

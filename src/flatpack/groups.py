@@ -1,0 +1,20 @@
+"""Which things hang together: a union-find over hashable keys (contacts between
+primitives, joints between parts)."""
+
+from __future__ import annotations
+
+
+class Groups:
+    def __init__(self, keys=()):
+        self.parent: dict = {k: k for k in keys}
+
+    def find(self, k):
+        parent = self.parent
+        parent.setdefault(k, k)
+        while parent[k] != k:
+            parent[k] = parent[parent[k]]
+            k = parent[k]
+        return k
+
+    def join(self, a, b) -> None:
+        self.parent[self.find(a)] = self.find(b)
