@@ -335,3 +335,21 @@ def test_a_leg_ending_inside_the_apron_band_of_a_thin_top_reaches_the_top():
     joints = []
     close_support_gaps([top, apron, leg, loose], joints, pitch=3.8, diags=[])
     assert leg.hi[2] == 608 and loose.hi[2] == 585
+
+
+def test_a_surface_top_over_a_surface_board_rests_on_it():
+    from flatpack.infer import stack_surface_panels
+    # a round top's face 21 mm above a mounting board's face: 25 + 18 mm of stock cannot
+    # both fit there, so the top rests on the board and the fit moves the board down
+    top = box("p1", "tabletop", (-394, -394, 450), (394, 394, 450.5), surface_only=True,
+              thickness_mm=25.0, supply="sheet", thin_axis=2)
+    board = box("p2", "shelf", (-171, -147, 429), (171, 145, 429.5), surface_only=True,
+                thickness_mm=18.0, supply="sheet", thin_axis=2)
+    shelf = box("p3", "shelf", (-171, -147, 100), (171, 145, 118), thickness_mm=18.0,
+                supply="sheet", thin_axis=2)  # far below: room for both
+    joints, diags = [], []
+    stack_surface_panels([top, board, shelf], joints, tol=7.4, diags=diags)
+    assert [(j.a, j.b, j.axis, j.side) for j in joints] == [("p1", "p2", 2, 1)]
+    fit([top, board, shelf], joints, pitch=4.9, diags=[])
+    assert abs(top.lo[2] - board.hi[2]) < 0.01
+    assert top.size[2] == 25.0 and board.size[2] == 18.0

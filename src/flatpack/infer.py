@@ -508,6 +508,37 @@ def joints_from_parse(drafts: list[Draft], analysis, tol: float) -> list[Joint]:
     return out
 
 
+def stack_surface_panels(drafts: list[Draft], joints: list[Joint], tol: float,
+                         diags: list) -> None:
+    """A surface-only top over a surface-only board under it (a round top's face 21 mm
+    above a mounting board's): each needs its stock thickness in the gap, and, joined to
+    nothing between them, the two grow into each other.  Horizontal sheet panels lying
+    over each other, closer than their thicknesses together and one of them a surface in
+    the model, are stacked: the upper one rests on the lower one (the fit moves what lies
+    under it down, not the upper one's face, which the model has)."""
+    joined = {frozenset((j.a, j.b)) for j in joints}
+    flat = [d for d in drafts if d.supply == "sheet" and d.shape in ("panel", "profile")
+            and d.thin_axis == 2 and d.thickness_mm > 0]
+    for up in flat:
+        for low in flat:
+            if up is low or frozenset((up.key, low.key)) in joined:
+                continue
+            if not (up.surface_only or low.surface_only) or up.lo[2] <= low.hi[2]:
+                continue
+            gap = float(up.lo[2] - low.hi[2])
+            if gap >= up.thickness_mm + low.thickness_mm - tol:
+                continue  # room for both
+            ov = np.clip(np.minimum(up.hi[:2], low.hi[:2]) - np.maximum(up.lo[:2], low.lo[:2]),
+                         0, None)
+            if float(np.prod(ov)) < 0.5 * min(float(np.prod(d.size[:2])) for d in (up, low)):
+                continue
+            joints.append(Joint(up.key, low.key, 2, 1, "stacked surface panels"))
+            joined.add(frozenset((up.key, low.key)))
+            _diag(diags, "I133", f"{up.key} ({up.name}) rests on {low.key} ({low.name}): both are "
+                                 f"surfaces in the model, {gap:.0f} mm apart, less than their "
+                                 "thicknesses together", (up.key, low.key))
+
+
 def _nearest_ends(joints: list[Joint], drafts: list[Draft], tol: float) -> list[Joint]:
     """One end of a part butts the nearest parts it meets there: a spindle under an apron
     under the top ends at the apron, not at both (which would squeeze the apron flat)."""
@@ -1270,6 +1301,7 @@ def infer(analysis, config: Config, material: str | None = None) -> SizedKit:
     classify_fronts(drafts, diags)
     assign_materials(drafts, config, object_type, diags, material)
     joints = joints_from_parse(drafts, analysis, tol)
+    stack_surface_panels(drafts, joints, tol, diags)
     overlay_inset_backs(drafts, joints, tol, diags)
     close_support_gaps(drafts, joints, pitch, diags)
     raise_onto_bought_supports(drafts, tol, diags)
