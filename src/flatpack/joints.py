@@ -220,11 +220,14 @@ class HoleSink:
             # leg from its front and its side) stops a millimetre short of it, if at least
             # half of it is left: the dowel is cut to length
             short = min((_depth_clear_of(hole, h, fr.size) for h in mine
-                         if _crossing(h, hole) and _collide(h, hole, fr.size)), default=None)
+                         if h.connector != cid and _crossing(h, hole)
+                         and _collide(h, hole, fr.size)), default=None)
             if short is not None and short >= 0.5 * depth:
                 hole = replace(hole, depth_mm=round(float(short), 3))
         for h in mine:
             if _collide(h, hole, fr.size):
+                if _crossing(h, hole) and h.connector == cid:
+                    continue  # one fitting's own holes meet by design (a cam and its bolt)
                 if _crossing(h, hole) and not optional:
                     # no room to stagger or shorten it: the dowels meet inside the part,
                     # and are cut to fit when it is put together
