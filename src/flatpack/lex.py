@@ -33,6 +33,7 @@ from numba import njit
 from scipy import ndimage
 
 from .constants import LEX
+from .contacts import contact_pairs, crossing, split
 from .groups import Groups
 from .records import Primitive, Primitives, VoxelGrid
 
@@ -340,8 +341,6 @@ def drop_separate_objects(items: list, grid: VoxelGrid, share: float = 0.02):
     contact with each other only, together under ``share`` of the filled voxels, while
     the largest group holds more than half.  Returns (items kept, (primitives dropped,
     groups, their share of the voxels)) or (items, None)."""
-    from .contacts import contact_pairs  # the contact test of the primitive graph
-
     if len(items) < 2:
         return items, None
     prims = Primitives(grid=grid, items=tuple(items), handle_voxels=0, filled_voxels=0)
@@ -724,12 +723,7 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
                           for q in others), default=0)
             if inside < 0.8 * vol:  # a piece that is only the overlap with a neighbour goes
                 keep.append((plo, phi))
-        for plo, phi in keep or pieces:
-            sl = tuple(slice(int(x), int(y)) for x, y in zip(plo, phi))
-            vox = int(filled[sl].sum())
-            vol = int(np.prod(np.subtract(phi, plo)))
-            out.append(replace(p, lo=tuple(int(v) for v in plo), hi=tuple(int(v) for v in phi),
-                               voxels=vox, fill=round(vox / max(1, vol), 4)))
+        out += [_reboxed(p, filled, plo, phi) for plo, phi in keep or pieces]
     return out
 
 
@@ -794,14 +788,18 @@ def join_stacked_panels(items: list, grid: VoxelGrid, samples, planes=None,
         x_at = grid.to_mm(np.array([at] * 3, dtype=float))[u]
         if seam is not None and abs(seam[2] - x_at) <= 1.5 * pitch:
             return None
-        sl = tuple(slice(int(x), int(y)) for x, y in zip(lo, hi))
-        vox = int(filled[sl].sum())
-        vol = int(np.prod(np.subtract(hi, lo)))
-        return replace(a, lo=lo, hi=hi, voxels=vox, fill=round(vox / max(1, vol), 4),
-                       surface_only=a.surface_only and b.surface_only)
+        return _reboxed(a, filled, lo, hi, surface_only=a.surface_only and b.surface_only)
 
     out = merge_pairs(items, merged)
     return out
+
+
+def _reboxed(p: Primitive, filled: np.ndarray, lo, hi, **changes) -> Primitive:
+    """p with the box lo..hi (voxels), its voxel count and fill taken from that box."""
+    lo, hi = tuple(int(v) for v in lo), tuple(int(v) for v in hi)
+    vox = int(filled[tuple(slice(a, b) for a, b in zip(lo, hi))].sum())
+    vol = int(np.prod(np.subtract(hi, lo)))
+    return replace(p, lo=lo, hi=hi, voxels=vox, fill=round(vox / max(1, vol), 4), **changes)
 
 
 def _face_share(samples, axis: int, lo, hi, pitch: float) -> float:
@@ -833,8 +831,6 @@ def cut_at_crossings(items: list, grid: VoxelGrid, samples, planes=None,
     crossing is left to the parser's readings (contacts.contacts)."""
     if samples is None:
         return items
-    from .contacts import crossing, split  # the geometry of a crossing, shared with contacts
-
     pitch = grid.pitch_mm
     filled = np.asarray(grid.filled)
     out = list(items)
@@ -864,12 +860,9 @@ def cut_at_crossings(items: list, grid: VoxelGrid, samples, planes=None,
         lo, hi = max(keep.lo[ax], cut.lo[ax]), min(keep.hi[ax], cut.hi[ax])
         pieces = []
         for q in split(cut, ax, lo, hi, max(p.id for p in out) + 1):
-            sl = tuple(slice(int(x), int(y)) for x, y in zip(q.lo, q.hi))
-            vox = int(filled[sl].sum())
-            if q.hi[ax] - q.lo[ax] < 1 or vox < LEX.min_voxels:
-                continue
-            vol = int(np.prod(np.subtract(q.hi, q.lo)))
-            pieces.append(replace(q, voxels=vox, fill=round(vox / max(1, vol), 4)))
+            q = _reboxed(q, filled, q.lo, q.hi)
+            if q.hi[ax] - q.lo[ax] >= 1 and q.voxels >= LEX.min_voxels:
+                pieces.append(q)
         i = out.index(cut)
         out[i:i + 1] = pieces
     return out
