@@ -774,8 +774,7 @@ def _slide_onto_a_holder(drafts: list[Draft], find, holds, tol: float, diags: li
                     step = np.eye(3)[u] * shift
                     moved = replace(d, lo=d.lo + step, hi=d.hi + step)
                     if not holds(moved, e, c[0]) or any(
-                            f is not d and float(np.min(np.minimum(moved.hi, f.hi)
-                                                        - np.maximum(moved.lo, f.lo))) > 0.1
+                            f is not d and gap_between((moved.lo, moved.hi), (f.lo, f.hi)) < -0.1
                             for f in drafts):
                         continue
                     area = _contact_area(moved, e, c[0], tol)

@@ -433,25 +433,23 @@ class Tracer:
         search would carry about (ikea liden)."""
         filled = {(r.id, name) for x in nodes.values() for r, name, _ in self.positions[x.nid]}
 
-        def terminals_ok(r):
-            return all(sym in self.nonterminals or name in r.optional or (r.id, name) in filled
+        made: set = set()  # nonterminals some firable rule makes
+
+        def can_fire(r):
+            return all(name in r.optional or (sym in made if sym in self.nonterminals
+                                              else (r.id, name) in filled)
                        for name, sym in r.rhs)
 
-        made: set = set()  # nonterminals some firable rule makes
         changed = True
         while changed:
             changed = False
             for r in self.all_rules:
-                if r.lhs not in made and terminals_ok(r) and all(
-                        sym not in self.nonterminals or sym in made or name in r.optional
-                        for name, sym in r.rhs):
+                if r.lhs not in made and can_fire(r):
                     made.add(r.lhs)
                     changed = True
         if self.g.start not in made:
             return  # no derivation at all: the search runs, to say what came nearest
-        firable = [r for r in self.all_rules if terminals_ok(r) and all(
-            sym not in self.nonterminals or sym in made or name in r.optional
-            for name, sym in r.rhs)]
+        firable = [r for r in self.all_rules if can_fire(r)]
         wanted, used = {self.g.start}, set()
         changed = True
         while changed:
