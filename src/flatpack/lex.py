@@ -301,6 +301,7 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
 
     chosen = _merge_twins(chosen, filled, panel_max)
     chosen = merge_overlapping(chosen, integral)
+    chosen = cut_coplanar_overlaps(chosen, filled)
     samples = _seam_points(mesh, grid.pitch_mm) if mesh is not None else None
     planes = FacePlanes(mesh) if mesh is not None else None
     chosen = trim_butt_ends(chosen, filled, grid, planes)
@@ -662,8 +663,11 @@ def _best_seam(samples, lo, hi, t, others, pitch: float, slack: float, share: fl
         pos = sub[:, u]
         bins = np.round((pos - lo[u]) / (0.5 * pitch)).astype(int)
         sums = np.bincount(bins - bins.min(), weights=wts[idx])
+        # a window of two bins: the end faces of two parts with a gap between them (two
+        # doors hung 2 mm apart) are one seam
+        sums = sums + np.append(sums[1:], 0.0)
         for off in np.argsort(-sums):
-            x = lo[u] + (off + bins.min()) * 0.5 * pitch
+            x = lo[u] + (off + bins.min() + 0.5) * 0.5 * pitch
             if sums[off] < share * cross:
                 break
             if x - lo[u] < 2.5 * pitch or hi[u] - x < 2.5 * pitch:
@@ -719,8 +723,9 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
         keep = []
         for plo, phi in pieces:
             vol = max(1, int(np.prod(np.subtract(phi, plo))))
-            inside = max((_box_overlap(np.array(plo), np.array(phi), np.array(q.lo), np.array(q.hi))
-                          for q in others), default=0)
+            # (a voxel box may fall a voxel short of its part's faces)
+            inside = max((_box_overlap(np.array(plo), np.array(phi), np.array(q.lo) - 2,
+                                       np.array(q.hi) + 2) for q in others), default=0)
             if inside < 0.8 * vol:  # a piece that is only the overlap with a neighbour goes
                 keep.append((plo, phi))
         out += [_reboxed(p, filled, plo, phi) for plo, phi in keep or pieces]
@@ -1161,6 +1166,48 @@ def merge_overlapping(chosen, integral: Integral, overlap: float = 0.25, fill: f
         return (nlo, nhi, av if an >= bn else bv, n_new)
 
     out = merge_pairs([(np.array(lo), np.array(hi), val, n) for lo, hi, val, n in chosen], merged)
+    return out
+
+
+def cut_coplanar_overlaps(chosen, filled) -> list:
+    """Cut a panel back out of a larger panel of its own plane that it overlaps at one end.
+
+    An L-shaped part (a desk side that rises to carry the hutch at the back) grows as
+    two rectangles, each from its own seed, that overlap where the two arms meet; merging
+    them (``merge_overlapping``) would fill the L's notch.  Two boards cannot share
+    wood, so the smaller one is cut back to the larger one's edge, when that leaves it a
+    rectangle: the overlap spans it across (within a voxel) and it runs on past the
+    larger one on one side only.  Boxes are voxels, largest first.
+    """
+    out = [(np.array(lo), np.array(hi), val, n) for lo, hi, val, n in chosen]
+    for i in range(len(out)):
+        alo, ahi = out[i][0], out[i][1]
+        t = _panel_axis(alo, ahi)
+        if t is None:
+            continue
+        for j in range(i + 1, len(out)):
+            blo, bhi, bval, _ = out[j]
+            if _panel_axis(blo, bhi) != t or min(ahi[t], bhi[t]) <= max(alo[t], blo[t]):
+                continue
+            o = [k for k in range(3) if k != t]
+            if any(min(ahi[k], bhi[k]) - max(alo[k], blo[k]) < 2 for k in o):
+                continue
+            for a, b in (o, o[::-1]):
+                if not (alo[a] - 1 <= blo[a] and bhi[a] <= ahi[a] + 1):
+                    continue
+                below, above = blo[b] < alo[b], bhi[b] > ahi[b]
+                if below == above:
+                    continue
+                nlo, nhi = blo.copy(), bhi.copy()
+                if above:
+                    nlo[b] = ahi[b]
+                else:
+                    nhi[b] = alo[b]
+                if nhi[b] - nlo[b] < 2 or _panel_axis(nlo, nhi) != t:
+                    continue
+                sl = tuple(slice(int(x), int(y)) for x, y in zip(nlo, nhi))
+                out[j] = (nlo, nhi, bval, int(np.asarray(filled[sl]).sum()))
+                break
     return out
 
 
