@@ -53,17 +53,19 @@ def models():
     return out
 
 
-def analysis(m: dict, ftype: str):
+def analysis(m: dict, ftype: str, up_rank: int = 0):
     from flatpack.pipeline import AnalysisOptions, analyse
     up = m.get("up", "auto")
-    key = hashlib.sha256(f"{m['path']}|{ftype}|{m['units']}|{up}|{_code_key()}".encode()).hexdigest()[:20]
+    key = hashlib.sha256(f"{m['path']}|{ftype}|{m['units']}|{up}|{up_rank}|{_code_key()}"
+                         .encode()).hexdigest()[:20]
     f = CACHE / f"{Path(m['path']).stem}-{ftype}-{key}.pkl"
     if f.exists():
         try:
             return pickle.loads(f.read_bytes())
         except Exception:  # noqa: BLE001 - a stale or broken cache file is rebuilt
             pass
-    a = analyse(m["path"], AnalysisOptions(furniture_type=ftype, units=m["units"], up=up), structural=False)
+    a = analyse(m["path"], AnalysisOptions(furniture_type=ftype, units=m["units"], up=up,
+                                           up_rank=up_rank), structural=False)
     CACHE.mkdir(parents=True, exist_ok=True)
     f.write_bytes(pickle.dumps(a))
     return a
@@ -97,6 +99,7 @@ def run_one(args):
     m, ftype = args
     import flatpack.orient  # noqa: F401 - imported by the pipeline before the parser runs
     from flatpack import parse as parse_mod
+    from flatpack.pipeline import UP_RETRY_PARSE_S
     try:
         a = analysis(m, ftype)
     except Exception as exc:  # noqa: BLE001
@@ -105,6 +108,16 @@ def run_one(args):
     t0 = time.perf_counter()
     res = parse_mod.parse(a, ftype)
     dt = time.perf_counter() - t0
+    # as the pipeline does: the next best up axes when the best gives no derivation
+    for rank in range(1, a.placed.up_alternatives + 1 if m.get("up", "auto") == "auto" else 1):
+        if res.ok:
+            break
+        alt = analysis(m, ftype, rank)
+        t0 = time.perf_counter()
+        alt_res = parse_mod.parse(alt, ftype, time_limit_s=UP_RETRY_PARSE_S)
+        dt += time.perf_counter() - t0
+        if alt_res.ok:
+            a, res = alt, alt_res
     labels = sorted(set(res.labels.values())) if res.ok else []
     out = {"name": m["name"], "set": m["set"], "type": ftype, "ok": bool(res.ok),
            "reason": res.reason if not res.ok else "", "seconds": round(dt, 4),

@@ -317,3 +317,78 @@ def test_an_object_standing_free_in_a_shelf_is_left_out_of_the_primitives():
         prims = lex(voxelize(placed), mesh=placed)
         assert len(prims.items) == len(parts)
         assert any("touching nothing" in n for n in prims.notes) == with_vase
+
+
+def _desk_with_hutch(door_gap: float = 2.0, mid: float = 0.0, door_t: float = 18.0):
+    """A desk whose sides rise at the back to carry a hutch (each side an L of two boxes
+    in one plane, as downloaded desks are drawn), the hutch closed by two doors hung
+    ``door_gap`` apart."""
+    W, D, H, T = 1200.0, 600.0, 1500.0, 18.0
+    desk_h, hutch_d = 740.0, 300.0
+    parts = []
+    for x0 in (-W / 2, W / 2 - T):
+        parts += [((x0, 0, 0), (x0 + T, D, desk_h)),  # the desk side, full depth
+                  ((x0, D - hutch_d, desk_h), (x0 + T, D, H))]  # rising at the back
+    parts += [((-W / 2 + T, 0, desk_h - T), (W / 2 - T, D, desk_h)),  # desk top
+              ((-W / 2 + T, D - hutch_d, H - T), (W / 2 - T, D, H)),  # hutch top
+              ((-W / 2 + T, D - T, desk_h), (W / 2 - T, D, H - T))]  # hutch back
+    zd = (desk_h + 300.0, H - T)
+    y0 = D - hutch_d - door_t
+    parts += [((-W / 2 + T, y0, zd[0]), (mid - door_gap / 2, D - hutch_d, zd[1])),
+              ((mid + door_gap / 2, y0, zd[0]), (W / 2 - T, D - hutch_d, zd[1]))]
+    return W, D, H, T, desk_h, hutch_d, parts
+
+
+def test_an_l_shaped_side_is_two_panels_that_do_not_share_wood():
+    from flatpack.lex import lex
+    W, D, H, T, desk_h, hutch_d, parts = _desk_with_hutch()
+    # each side an L in one plane: box growth makes two rectangles that overlap where
+    # the arms meet; the smaller is cut back to the larger one's edge
+    mesh = trimesh.util.concatenate([trimesh.creation.box(bounds=np.array(b, float))
+                                     for b in parts])
+    placed = _placed(mesh)
+    prims = lex(voxelize(placed), mesh=placed)
+    for side_x in (-W / 2 + T / 2, W / 2 - T / 2):
+        panels = sorted((p for p in prims.items if p.kind == "v"
+                         and p.lo_mm[0] - 1 < side_x < p.hi_mm[0] + 1), key=lambda p: p.lo_mm[2])
+        assert len(panels) == 2, [(p.lo_mm, p.hi_mm) for p in panels]
+        low, high = panels
+        assert high.lo_mm[2] >= low.hi_mm[2] - 1.0, (low.hi_mm, high.lo_mm)  # no shared wood
+        assert high.hi_mm[1] - high.lo_mm[1] < hutch_d + 20
+
+
+@pytest.mark.parametrize("mid", [0.0, 2.0, 3.0, 7.0, 8.0, 11.0])
+def test_two_doors_hung_a_little_apart_are_two_fronts(mid):
+    from flatpack.lex import lex
+    # 11 mm doors 2 mm apart: each end face covers under half the voxel box's section,
+    # and where the gap falls on the seam search's bins decides whether the two faces
+    # are counted together (at these positions they fall in two bins)
+    *_, parts = _desk_with_hutch(door_gap=2.0, mid=mid, door_t=11.0)
+    mesh = trimesh.util.concatenate([trimesh.creation.box(bounds=np.array(b, float))
+                                     for b in parts])
+    placed = _placed(mesh)
+    prims = lex(voxelize(placed), mesh=placed)
+    fronts = [p for p in prims.items if p.kind == "f" and p.lo_mm[2] > 1000]
+    assert len(fronts) == 2, [(p.lo_mm, p.hi_mm) for p in fronts]
+
+
+def test_a_stepped_desk_faces_away_from_its_hutch():
+    from flatpack.orient import _coarse_occupancy, choose_front, height_step
+    W, D, H, T, desk_h, hutch_d, parts = _desk_with_hutch()
+    mesh = trimesh.util.concatenate([trimesh.creation.box(bounds=np.array(b, float))
+                                     for b in parts])
+    v = np.asarray(mesh.vertices, float)
+    occ = _coarse_occupancy(v, np.asarray(mesh.faces))
+    assert height_step(occ, 1, (2, 1)) > 0.25  # taller at +y, where the hutch stands
+    front, why = choose_front(occ, v.max(0) - v.min(0), (2, 1), "table")
+    assert front == (1, -1) and "step" in why, why
+
+
+@needs_shared()
+def test_a_desk_lying_on_its_side_is_stood_on_the_axis_that_parses():
+    # psb m771 is psb m772 turned in its file: its side panels score as well for up as its
+    # true up does, and only the true up gives a derivation
+    a = analyse(SHARED / "psb_m771.off", AnalysisOptions(furniture_type="table"))
+    assert a.parse.ok, a.parse.reason
+    assert a.placed.extents_mm[2] == pytest.approx(950, rel=0.05)  # the hutch stands up
+    assert any("next best guess" in e for e in a.placed.scale_evidence)

@@ -42,6 +42,13 @@ _ALIGN_TOL_DEG = 1.0
 # from CAD and printing where +Z is up.  OBJ and DAE have no convention (both
 # are common), so the geometry alone decides for them.
 PRIOR_WEIGHT = 0.6
+# a difference in top height between the two ends of the depth axis, as a share
+# of the height, that reads as a hutch or upper cabinet standing at the back
+STEP_SHARE = 0.25
+# up axes scoring within this of the best are tried, in order, when the best gives no
+# derivation (a desk with a hutch lying on its side scores close to standing)
+UP_ALT_MARGIN = 1.0
+UP_ALT_MAX = 1
 FORMAT_UP = {"off": (1, 1), "gltf": (1, 1), "glb": (1, 1),
              "stl": (2, 1), "ply": (2, 1), "3mf": (2, 1)}
 
@@ -60,6 +67,7 @@ class OrientOptions:
     size_mm: tuple[float, float, float] | None = None  # W x D x H
     furniture_type: str = "auto"  # "auto" | "cabinet" | "table"
     align: bool = True
+    up_rank: int = 0  # with up "auto": take the up axis ranked this far below the best
 
 
 # ---------------------------------------------------------------- alignment
@@ -285,7 +293,14 @@ def choose_front(occ: np.ndarray, extents: np.ndarray, up: tuple[int, int],
         depth_axis = min(horiz, key=lambda b: (extents[b], b))
         why = "the shorter horizontal extent"
     cov_pos, cov_neg = cov[(depth_axis, 1)], cov[(depth_axis, -1)]
-    if abs(cov_pos - cov_neg) > 0.1:
+    step = height_step(occ, depth_axis, up)
+    if abs(step) > STEP_SHARE:
+        # a desk top before its hutch, a counter before its upper cabinet: one
+        # reaches over the low end, so it is the front
+        sign = 1 if step < 0 else -1
+        why += f", lower at {axis_name(depth_axis, sign)} (a step of {abs(step):.2f} " \
+               "of the height: the tall part stands at the back)"
+    elif abs(cov_pos - cov_neg) > 0.1:
         sign = 1 if cov_pos < cov_neg else -1
         why += f", less covered at {axis_name(depth_axis, sign)} " \
                f"({min(cov_pos, cov_neg):.2f} against {max(cov_pos, cov_neg):.2f})"
@@ -293,6 +308,25 @@ def choose_front(occ: np.ndarray, extents: np.ndarray, up: tuple[int, int],
         sign = 1
         why += f"; front and back alike, {axis_name(depth_axis, 1)} taken as the front"
     return (depth_axis, sign), why
+
+
+def height_step(occ: np.ndarray, axis: int, up: tuple[int, int], end_share: float = 0.2) -> float:
+    """Top height at the +``axis`` end minus that at the - end, as a share of the height.
+
+    The top height of a slice across ``axis`` is its highest material; each end is
+    the median over the outer ``end_share`` of the occupied slices.
+    """
+    g = np.moveaxis(occ, (axis, up[0]), (0, 1))
+    if up[1] < 0:
+        g = g[:, ::-1]
+    g = g.any(axis=tuple(range(2, g.ndim)))  # (slice, height)
+    rows = np.where(g.any(axis=1))[0]
+    if len(rows) < 5:
+        return 0.0
+    tops = np.array([np.max(np.nonzero(g[r])[0]) for r in rows], float)
+    k = max(1, int(round(end_share * len(rows))))
+    height = max(1.0, float(tops.max() - np.nonzero(g.any(axis=0))[0].min()))
+    return float((np.median(tops[-k:]) - np.median(tops[:k])) / height)
 
 
 # ---------------------------------------------------------------- scale
@@ -346,6 +380,7 @@ def orient(mesh: MeshInput, options: OrientOptions = OrientOptions()) -> PlacedM
 
     # 2. up and front
     occ = None
+    up_alternatives = 0
     up_inferred = options.up == "auto"
     front_inferred = options.front == "auto"
     evidence: list[str] = []
@@ -354,11 +389,17 @@ def orient(mesh: MeshInput, options: OrientOptions = OrientOptions()) -> PlacedM
     if up_inferred:
         prior = FORMAT_UP.get(mesh.file_format)
         scores = score_orientations(occ, extents, options.furniture_type, prior)
-        up = max(scores, key=lambda k: (scores[k][0], k == prior))
+        ranked = sorted(scores, key=lambda k: (-scores[k][0], k != prior))
+        best = scores[ranked[0]][0]
+        up_alternatives = sum(1 for k in ranked[1:UP_ALT_MAX + 1]
+                              if scores[k][0] >= best - UP_ALT_MARGIN)
+        up = ranked[min(options.up_rank, len(ranked) - 1)]
         evidence.append(f"up {axis_name(*up)}: {scores[up][1]}")
-        ranked = sorted(scores.items(), key=lambda kv: -kv[1][0])
+        if options.up_rank:
+            evidence.append(f"up {axis_name(*up)}: the next best guess (the best, "
+                            f"{axis_name(*ranked[0])}, gave no derivation)")
         evidence.append("up scores: " + ", ".join(
-            f"{axis_name(*k)} {v[0]:+.2f}" for k, v in ranked))
+            f"{axis_name(*k)} {scores[k][0]:+.2f}" for k in ranked))
     else:
         up = _parse_axis(options.up, "up")
     if front_inferred:
@@ -393,7 +434,8 @@ def orient(mesh: MeshInput, options: OrientOptions = OrientOptions()) -> PlacedM
         scale_mm_per_unit=float(scale), scale_source=source, units=units,
         up=axis_name(*_file_axis(frame, up)), up_inferred=up_inferred,
         front=axis_name(*_file_axis(frame, front)), front_inferred=front_inferred,
-        aligned_deg=round(align_deg, 3), object_type_hint=type_hint,
+        aligned_deg=round(align_deg, 3), up_alternatives=up_alternatives,
+        object_type_hint=type_hint,
         scale_evidence=tuple(evidence), notes=tuple(notes),
     )
     log.info("oriented: up %s, front %s, %.4g mm/unit (%s), size %s mm",

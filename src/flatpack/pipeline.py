@@ -6,7 +6,7 @@ import logging
 import os
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -14,6 +14,11 @@ from .constants import LIMITS
 from .records import ContactGraphs, MeshInput, PlacedMesh, Primitives, VoxelGrid
 
 log = logging.getLogger(__name__)
+
+
+# the parse time of each retry on a next best up axis: a model stood up rightly parses
+# fast, and a model that parses on no axis must not take much longer than one search
+UP_RETRY_PARSE_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -29,6 +34,7 @@ class AnalysisOptions:
     resolution: int | None = None
     max_faces: int = LIMITS.max_faces
     max_voxels: int = LIMITS.max_voxels
+    up_rank: int = 0  # with up "auto": the up axis ranked this far below the best
 
 
 @dataclass
@@ -81,6 +87,24 @@ def analyse(path: str | os.PathLike, options: AnalysisOptions, timer: Timer | No
 
 
 def _analyse_as(mesh, options, furniture_type, timer, structural, seen=None) -> Analysis:
+    """One furniture type.  When the inferred up gives no derivation, the next up axes
+    that scored nearly as well are tried in turn (a model lying on its side): the
+    grammar is the stronger evidence of which way the piece stands."""
+    result = _analyse_up(mesh, options, furniture_type, timer, structural, seen)
+    if not structural or options.up != "auto" or result.parse.ok:
+        return result
+    for rank in range(1, result.placed.up_alternatives + 1):
+        alt = _analyse_up(mesh, replace(options, up_rank=rank), furniture_type, timer,
+                          structural, seen, UP_RETRY_PARSE_S)
+        if alt.parse.ok:
+            log.info("stood on its next best up axis %s: the best gave no derivation",
+                     alt.placed.up)
+            return alt
+    return result
+
+
+def _analyse_up(mesh, options, furniture_type, timer, structural, seen,
+                parse_seconds: float | None = None) -> Analysis:
     from .contacts import contacts
     from .lex import lex
     from .orient import OrientOptions, orient
@@ -90,7 +114,7 @@ def _analyse_as(mesh, options, furniture_type, timer, structural, seen=None) -> 
         placed = orient(mesh, OrientOptions(
             up=options.up, front=options.front, units=options.units, scale=options.scale,
             height_mm=options.height_mm, size_mm=options.size_mm,
-            furniture_type=furniture_type))
+            furniture_type=furniture_type, up_rank=options.up_rank))
     key = (np.asarray(placed.model_to_kit).round(9).tobytes())
     if seen is not None and key in seen:
         grid, prims, graphs = seen[key]
@@ -107,7 +131,8 @@ def _analyse_as(mesh, options, furniture_type, timer, structural, seen=None) -> 
     if structural:
         from . import parse as parse_mod
         with timer.stage("parse"):
-            pr = parse_mod.parse(result, furniture_type)
+            pr = parse_mod.parse(result, furniture_type, **(
+                {"time_limit_s": parse_seconds} if parse_seconds else {}))
         result = Analysis(mesh=mesh, placed=placed, grid=grid, primitives=prims,
                           graphs=graphs, parse=pr)
     return result

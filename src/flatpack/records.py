@@ -69,6 +69,7 @@ class PlacedMesh:
     front: str  # the file's axis that became -Y (the front)
     front_inferred: bool
     aligned_deg: float = 0.0  # rotation about up applied to square the model
+    up_alternatives: int = 0  # other inferred up axes scoring close to the chosen one
     object_type_hint: str = ""  # the furniture type the scale was inferred for
     scale_evidence: tuple[str, ...] = ()
     notes: tuple[str, ...] = ()
