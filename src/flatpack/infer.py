@@ -1088,9 +1088,13 @@ DRAWER_HEIGHT_CLEARANCE_MM = 12.7  # hardware.csv: box height = opening - 1/2 in
 SLIDE_STEP_MM = 50.8  # hardware.csv: slides come in 2 in steps, 254-711 mm
 
 
+# the upright panels a door hangs on and a drawer runs between
+WALLS = ("side", "divider", "hutch-side", "hutch-divider", "case-side")
+
+
 def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
                      diags: list) -> None:
-    walls = [d for d in drafts if d.name in ("side", "divider")]
+    walls = [d for d in drafts if d.name in WALLS]
     backs = [d for d in drafts if d.name == "back"]
     horizontals = [d for d in drafts if d.name in ("bottom", "top", "shelf", "fixed-shelf")]
     g = sum(1 for d in drafts if d.key.startswith("g")) + 1

@@ -27,7 +27,7 @@ from .catalog import CATALOG_DIR
 from .config import Config
 from .constants import TOL
 from .errors import InputError
-from .infer import Draft, SizedKit, rule_for
+from .infer import WALLS, Draft, SizedKit, rule_for
 from .kitmodel import (
     FACE_AXIS,
     Connector,
@@ -532,7 +532,7 @@ class Joiner:
         for j in self.sized.joints:
             a, b = self.parts[j.a], self.parts[j.b]
             a_name = "fixed-shelf" if a.name == "fixed-shelf" else a.name
-            if a.name == "door" and b.name in ("side", "divider"):
+            if a.name == "door" and b.name in WALLS:
                 if a.key in done_hinges or not self._hinge_wall(a, b):
                     continue
                 done_hinges.add(a.key)
