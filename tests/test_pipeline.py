@@ -392,3 +392,26 @@ def test_a_desk_lying_on_its_side_is_stood_on_the_axis_that_parses():
     assert a.parse.ok, a.parse.reason
     assert a.placed.extents_mm[2] == pytest.approx(950, rel=0.05)  # the hutch stands up
     assert any("next best guess" in e for e in a.placed.scale_evidence)
+
+
+def test_a_bar_handle_of_a_bar_and_two_posts_is_one_handle():
+    from flatpack.lex import lex
+    # a cabinet door with a bar pull: a 12 mm bar standing 25 mm off the door on two posts;
+    # the bar fits as a stick and the posts are left over, and together they are one handle
+    W, D, H, T = 600.0, 400.0, 800.0, 18.0
+    parts = [((-W / 2, 0, 0), (-W / 2 + T, D, H)), ((W / 2 - T, 0, 0), (W / 2, D, H)),
+             ((-W / 2 + T, 0, 0), (W / 2 - T, D, T)), ((-W / 2 + T, 0, H - T), (W / 2 - T, D, H)),
+             ((-W / 2 + T, D - 6, T), (W / 2 - T, D, H - T)),  # back
+             ((-W / 2, -T, 0), (W / 2, 0, H))]  # door
+    x0, z0, z1 = 200.0, 300.0, 500.0
+    parts += [((x0, -T - 25, z0 - 12), (x0 + 12, -T - 13, z1 + 12)),  # the bar
+              ((x0, -T - 13, z0 - 12), (x0 + 12, -T, z0)),  # lower post
+              ((x0, -T - 13, z1), (x0 + 12, -T, z1 + 12))]  # upper post
+    mesh = trimesh.util.concatenate([trimesh.creation.box(bounds=np.array(b, float))
+                                     for b in parts])
+    placed = _placed(mesh)
+    prims = lex(voxelize(placed), mesh=placed)
+    handles = [p for p in prims.items if p.kind == "handle"]
+    sticks = [p for p in prims.items if p.kind in ("leg", "pole") and p.hi_mm[1] < -T + 1]
+    assert len(handles) == 1 and not sticks, [(p.kind, p.lo_mm, p.hi_mm) for p in prims.items]
+    assert handles[0].hi_mm[2] - handles[0].lo_mm[2] > z1 - z0  # bar and posts together

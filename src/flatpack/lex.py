@@ -314,6 +314,7 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
         items = cut_at_crossings(items, grid, samples, planes=planes)
     items, n_joined = join_top_boards(items)
     items, handles, absorbed, noise = _leftovers(filled, items)
+    items, handles = gather_bar_handles(items, handles)
     items += [_make_handle(len(items) + 1 + j, h, grid) for j, h in enumerate(handles)]
     items = [replace(p, id=i) for i, p in enumerate(items, start=1)]
     items, props = drop_separate_objects(items, grid)
@@ -1192,6 +1193,11 @@ def cut_coplanar_overlaps(chosen, filled) -> list:
             o = [k for k in range(3) if k != t]
             if any(min(ahi[k], bhi[k]) - max(alo[k], blo[k]) < 2 for k in o):
                 continue
+            olo, ohi = np.maximum(alo, blo), np.minimum(ahi, bhi)
+            vol = int(np.prod(ohi - olo))
+            if any(_box_overlap(olo, ohi, out[k][0], out[k][1]) * 2 >= vol
+                   for k in range(len(out)) if k not in (i, j)):
+                continue  # they meet inside a third part (two shelves let into a divider)
             for a, b in (o, o[::-1]):
                 if not (alo[a] - 1 <= blo[a] and bhi[a] <= ahi[a] + 1):
                     continue
@@ -1331,6 +1337,48 @@ def _leftovers(filled: np.ndarray, items: list):
     for lo, hi, size in blocks:
         items.append(_make_block(len(items) + 1, lo, hi, size, filled))
     return items, handles, absorbed, noise
+
+
+def gather_bar_handles(items: list, handles: list) -> tuple[list, list]:
+    """Sticks standing off a front are handle pieces, and handle pieces that touch are one
+    handle.  A bar pull fits as a stick (with its posts, or with the posts left over as
+    handles); a stick or block wholly in front of a front-facing panel's face, within its
+    outline and under half its width and height, touching nothing but fronts and handle
+    pieces, is (part of) a handle, as the paper takes the voxels left in front of a front."""
+    def touch(a, b):
+        return all(a[0][k] <= b[1][k] and b[0][k] <= a[1][k] for k in range(3))
+
+    def before(p, f):
+        return (p.hi[1] <= f.lo[1] + 1 and p.lo[1] < f.lo[1]
+                and all(f.lo[k] - 1 <= p.lo[k] and p.hi[k] <= f.hi[k] + 1
+                        and 2 * (p.hi[k] - p.lo[k]) < f.hi[k] - f.lo[k] for k in (0, 2)))
+
+    fronts = [p for p in items if p.kind == "f"]
+    pieces = [(tuple(lo), tuple(hi), n, None) for lo, hi, n in handles]
+    for p in items:
+        if p.kind not in ("leg", "pole", "block") or not any(before(p, f) for f in fronts):
+            continue
+        if any(q is not p and q.kind != "f" and touch((p.lo, p.hi), (q.lo, q.hi))
+               and not (q.kind in ("leg", "pole", "block") and any(before(q, f) for f in fronts))
+               for q in items):
+            continue  # it carries or joins something else
+        pieces.append((p.lo, p.hi, p.voxels, p.id))
+    if len(pieces) == len(handles):
+        return items, handles
+    groups = Groups(range(len(pieces)))
+    for i, j in itertools.combinations(range(len(pieces)), 2):
+        if touch(pieces[i], pieces[j]):
+            groups.join(i, j)
+    members: dict = {}
+    for i in range(len(pieces)):
+        members.setdefault(groups.find(i), []).append(i)
+    out = []
+    for ms in members.values():
+        out.append((tuple(int(min(pieces[i][0][k] for i in ms)) for k in range(3)),
+                    tuple(int(max(pieces[i][1][k] for i in ms)) for k in range(3)),
+                    sum(pieces[i][2] for i in ms)))
+    taken = {pieces[i][3] for i in range(len(handles), len(pieces))}
+    return [p for p in items if p.id not in taken], out
 
 
 def _make_block(pid, lo, hi, size, filled) -> Primitive:
