@@ -388,10 +388,20 @@ def test_a_stepped_desk_faces_away_from_its_hutch():
 def test_a_desk_lying_on_its_side_is_stood_on_the_axis_that_parses():
     # psb m771 is psb m772 turned in its file: its side panels score as well for up as its
     # true up does, and only the true up gives a derivation
-    a = analyse(SHARED / "psb_m771.off", AnalysisOptions(furniture_type="table"))
-    assert a.parse.ok, a.parse.reason
-    assert a.placed.extents_mm[2] == pytest.approx(950, rel=0.05)  # the hutch stands up
-    assert any("next best guess" in e for e in a.placed.scale_evidence)
+    for ftype in ("table", "auto"):
+        a = analyse(SHARED / "psb_m771.off", AnalysisOptions(furniture_type=ftype))
+        assert a.parse.ok and a.parse.furniture_type == "table", a.parse.reason
+        assert a.placed.extents_mm[2] == pytest.approx(950, rel=0.05)  # the hutch stands up
+        assert any("next best guess" in e for e in a.placed.scale_evidence)
+
+
+@needs_shared()
+def test_auto_tries_other_up_axes_only_when_no_type_parses_as_the_model_stands():
+    # psb m904, a plant stand, parses upright as a table; lying on its side it would
+    # also parse as a cabinet, which must not win
+    a = analyse(SHARED / "psb_m904.off", AnalysisOptions(furniture_type="auto"))
+    assert a.parse.ok and a.parse.furniture_type == "table"
+    assert not any("next best guess" in e for e in a.placed.scale_evidence)
 
 
 def test_a_bar_handle_of_a_bar_and_two_posts_is_one_handle():

@@ -561,7 +561,9 @@ def print_summary(rep: dict, out_dir: Path) -> None:
     rows = []
     for r in rep["models"]:
         if "error" in r:
-            rows.append([r["model"], r["set"]] + ["-"] * 10 + [r["error"][:40]])
+            # the model, its set, a dash for the faces, each stage and four totals,
+            # and the error under "prim cov"
+            rows.append([r["model"], r["set"]] + ["-"] * (len(STAGES) + 5) + [r["error"][:40]])
             continue
         t = r["timings_s"]
         rows.append([r["model"], r["set"], r["faces"]] + [_f(t[k]) for k in STAGES]

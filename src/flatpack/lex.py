@@ -710,12 +710,13 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
         return out
 
     out = []
+    mm = {id(q): _mm_box(q, grid, planes) for q in items
+          if q.kind in ("h", "v", "f", "leg", "pole")}
     for p in items:
         if p.kind not in ("h", "v", "f"):
             out.append(p)
             continue
-        boxes = [_mm_box(q, grid, planes) for q in items
-                 if q is not p and q.kind in ("h", "v", "f", "leg", "pole")]
+        boxes = [mm[id(q)] for q in items if q is not p and id(q) in mm]
         pieces = split(list(p.lo), list(p.hi), p.axis, 0, boxes)
         if len(pieces) == 1:
             out.append(p)
@@ -747,6 +748,13 @@ def join_stacked_panels(items: list, grid: VoxelGrid, samples, planes=None,
     pitch = grid.pitch_mm
     filled = np.asarray(grid.filled)
     slack = (0.25 if planes is not None else 0.5) * pitch
+    refined: dict = {}
+
+    def mm_box(q):
+        key = (q.lo, q.hi, q.kind, q.axis)
+        if key not in refined:
+            refined[key] = _mm_box(q, grid, planes)
+        return refined[key]
 
     def joint(a, b):
         """The axis and voxel position where b continues a, or None."""
@@ -788,8 +796,9 @@ def join_stacked_panels(items: list, grid: VoxelGrid, samples, planes=None,
         wlo[u] = max(lo[u], int(np.floor(at - 4)))
         whi[u] = min(hi[u], int(np.ceil(at + 4)))
         mlo, mhi = grid.to_mm(np.array(wlo)), grid.to_mm(np.array(whi))
-        boxes = [_mm_box(q, grid, planes) for q in current
-                 if q is not a and q is not b and q.kind in ("h", "v", "f", "leg", "pole")]
+        boxes = [mm_box(q) for q in current
+                 if q is not a and q is not b and q.kind in ("h", "v", "f", "leg", "pole")
+                 and all(q.lo[k] <= whi[k] + 2 and wlo[k] <= q.hi[k] + 2 for k in range(3))]
         seam = _best_seam(samples, mlo, mhi, a.axis, boxes, pitch, slack, share, axes=(u,))
         x_at = grid.to_mm(np.array([at] * 3, dtype=float))[u]
         if seam is not None and abs(seam[2] - x_at) <= 1.5 * pitch:

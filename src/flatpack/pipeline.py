@@ -75,11 +75,14 @@ def analyse(path: str | os.PathLike, options: AnalysisOptions, timer: Timer | No
     from . import catalog
     from .parse import rank_results
 
-    results = []
     seen: dict = {}
-    for t in catalog.FURNITURE_TYPES:
-        a = _analyse_as(mesh, options, t, timer, True, seen)
-        results.append(a)
+    # every type as the model stands first; the next best up axes only when none parses
+    # (a cabinet turned onto its back may parse where the table it is parses upright)
+    results = [_analyse_up(mesh, options, t, timer, True, seen)
+               for t in catalog.FURNITURE_TYPES]
+    if options.up == "auto" and not any(a.parse.ok for a in results):
+        results = [_restand(mesh, options, t, a, timer, seen)
+                   for t, a in zip(catalog.FURNITURE_TYPES, results)]
     best = rank_results([(a.parse, a.placed.extents_mm) for a in results])
     chosen = next(a for a in results if a.parse is best)
     best.tried = [x for a in results for x in a.parse.tried]
@@ -93,9 +96,15 @@ def _analyse_as(mesh, options, furniture_type, timer, structural, seen=None) -> 
     result = _analyse_up(mesh, options, furniture_type, timer, structural, seen)
     if not structural or options.up != "auto" or result.parse.ok:
         return result
+    return _restand(mesh, options, furniture_type, result, timer, seen)
+
+
+def _restand(mesh, options, furniture_type, result: Analysis, timer, seen) -> Analysis:
+    """``result`` gave no derivation as ``furniture_type``: the first of the next best up
+    axes that gives one, or ``result``."""
     for rank in range(1, result.placed.up_alternatives + 1):
         alt = _analyse_up(mesh, replace(options, up_rank=rank), furniture_type, timer,
-                          structural, seen, UP_RETRY_PARSE_S)
+                          True, seen, UP_RETRY_PARSE_S)
         if alt.parse.ok:
             log.info("stood on its next best up axis %s: the best gave no derivation",
                      alt.placed.up)
