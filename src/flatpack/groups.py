@@ -18,3 +18,10 @@ class Groups:
 
     def join(self, a, b) -> None:
         self.parent[self.find(a)] = self.find(b)
+
+    def members(self) -> list[list]:
+        """The groups, each a list of its keys in the order they were first seen."""
+        out: dict = {}
+        for k in list(self.parent):
+            out.setdefault(self.find(k), []).append(k)
+        return list(out.values())

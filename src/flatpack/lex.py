@@ -725,7 +725,7 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
         keep = []
         for plo, phi in pieces:
             vol = max(1, int(np.prod(np.subtract(phi, plo))))
-            # (a voxel box may fall a voxel short of its part's faces)
+            # (each box may fall a voxel short of its part's faces: two voxels between them)
             inside = max((_box_overlap(np.array(plo), np.array(phi), np.array(q.lo) - 2,
                                        np.array(q.hi) + 2) for q in others), default=0)
             if inside < 0.8 * vol:  # a piece that is only the overlap with a neighbour goes
@@ -1363,30 +1363,25 @@ def gather_bar_handles(items: list, handles: list) -> tuple[list, list]:
                         and 2 * (p.hi[k] - p.lo[k]) < f.hi[k] - f.lo[k] for k in (0, 2)))
 
     fronts = [p for p in items if p.kind == "f"]
-    pieces = [(tuple(lo), tuple(hi), n, None) for lo, hi, n in handles]
+    standing_off = {p.id for p in items if p.kind in ("leg", "pole", "block")
+                    and any(before(p, f) for f in fronts)}
+    pieces = [(tuple(lo), tuple(hi), n) for lo, hi, n in handles]
+    taken = set()
     for p in items:
-        if p.kind not in ("leg", "pole", "block") or not any(before(p, f) for f in fronts):
-            continue
-        if any(q is not p and q.kind != "f" and touch((p.lo, p.hi), (q.lo, q.hi))
-               and not (q.kind in ("leg", "pole", "block") and any(before(q, f) for f in fronts))
-               for q in items):
-            continue  # it carries or joins something else
-        pieces.append((p.lo, p.hi, p.voxels, p.id))
-    if len(pieces) == len(handles):
+        if p.id in standing_off and not any(
+                q.kind != "f" and q.id not in standing_off and touch((p.lo, p.hi), (q.lo, q.hi))
+                for q in items):  # a stick that carries or joins something else stays
+            pieces.append((p.lo, p.hi, p.voxels))
+            taken.add(p.id)
+    if not taken:
         return items, handles
     groups = Groups(range(len(pieces)))
     for i, j in itertools.combinations(range(len(pieces)), 2):
         if touch(pieces[i], pieces[j]):
             groups.join(i, j)
-    members: dict = {}
-    for i in range(len(pieces)):
-        members.setdefault(groups.find(i), []).append(i)
-    out = []
-    for ms in members.values():
-        out.append((tuple(int(min(pieces[i][0][k] for i in ms)) for k in range(3)),
-                    tuple(int(max(pieces[i][1][k] for i in ms)) for k in range(3)),
-                    sum(pieces[i][2] for i in ms)))
-    taken = {pieces[i][3] for i in range(len(handles), len(pieces))}
+    out = [(tuple(int(min(pieces[i][0][k] for i in ms)) for k in range(3)),
+            tuple(int(max(pieces[i][1][k] for i in ms)) for k in range(3)),
+            sum(pieces[i][2] for i in ms)) for ms in groups.members()]
     return [p for p in items if p.id not in taken], out
 
 
