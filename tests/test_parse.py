@@ -321,3 +321,35 @@ def test_rules_no_derivation_could_use_are_not_tried(tmp_path):
     assert sorted(r.id for r in tracer.rules) == ["1", "3"]
     res = P.parse_graph(g, graph, _budget(steps=1000, seconds=10))
     assert res.ok and res.derivation == ["3", "1"]
+
+
+def _grid_bookcase(cells: int):
+    """A carcass with a full shelf at mid height; above and below it, ``cells`` cells in a
+    row, dividers from floor to ceiling of the row and a shelf piece in every cell."""
+    w = 20 * cells + 2
+    boxes = [("h", (0, 0, 0), (w, 20, 2)), ("h", (0, 0, 80), (w, 20, 82)),
+             ("v", (0, 0, 0), (2, 20, 82)), ("v", (w - 2, 0, 0), (w, 20, 82)),
+             ("h", (2, 0, 40), (w - 2, 20, 42))]
+    roles = {1: "bottom", 2: "top", 3: "side", 4: "side", 5: "shelf"}
+    for z0, z1 in ((2, 40), (42, 80)):
+        for i in range(cells):
+            x = 2 + 20 * i
+            if i:
+                boxes.append(("v", (x - 2, 0, z0), (x, 20, z1)))
+                roles[len(boxes)] = "divider"
+            boxes.append(("h", (x, 0, (z0 + z1) // 2), (x + 18, 20, (z0 + z1) // 2 + 2)))
+            roles[len(boxes)] = "shelf"
+    return boxes, roles
+
+
+def test_a_grid_of_cells_parses_without_trying_every_order():
+    # A carcass closes round its whole compartment, and an empty cell beside a divider
+    # (or above a shelf) means no shelf piece (no divider) is its nearest neighbour
+    # there: without these, a row of n cells made the search explore the 2^n orders of
+    # its partial rows (m849: a grid of 8 x 3 cells, beyond any step limit).
+    g = load_grammar(GRAMMAR_DIR / "cabinet-3d.toml")
+    boxes, roles = _grid_bookcase(6)
+    res = P.parse_graph(g, graph_from_boxes(boxes).main, _budget())
+    assert res.ok, res.reason
+    assert res.labels == roles
+    assert res.search_steps < 5000

@@ -46,9 +46,10 @@ PREDICATES = {
     "near_top": (1, ()), "tall": (1, ()), "flanked": (1, ("symbol", "axis")),
     "unflanked": (1, ("symbol", "side")), "precedes": (2, ()), "low": (1, ()),
     "sticks_out": (1, ("side",)), "nearest": (2, ("side",)), "settled": (1, ("side",)),
-    "nearest_not": (1, ("symbol", "side")),
+    "nearest_not": (1, ("symbol", "side")), "nearest_free": (1, ("symbol", "side")),
     "touches": (2, ()), "reaches": (3, ()), "bridges": (1, ("symbol",)), "rail": (1, ()),
     "under": (1, ("symbol",)), "stands_on": (1, ("symbol",)), "shallower": (1, ("symbol",)),
+    "holds": (5, ("symbol",)), "holds_none": (4, ("symbol",)),
 }
 AXES = ("x", "y", "z")
 PLANES = ("xy", "xz", "yz")
@@ -455,14 +456,18 @@ def augment(g: Grammar) -> tuple[Rule, ...]:
 def _fold_relations(r: Rule, keep: set) -> tuple[Relation, ...]:
     """Relations of a variant: those about removed nodes go, except ``nearest(a, b, side)``,
     which becomes ``nearest_not(a, symbol of b, side)``: an empty compartment means
-    that nothing of its kind is next to a on that side; and ``reaches(a, b, c)`` (a
-    touches b, or touches c that touches b), which becomes ``touches(a, b)``."""
+    that nothing of its kind is next to a on that side; ``holds(x, l, r, b, t, symbol)``,
+    which becomes ``holds_none(l, r, b, t, symbol)``: with no compartment, nothing of
+    those symbols lies inside the frame; and ``reaches(a, b, c)`` (a touches b, or
+    touches c that touches b), which becomes ``touches(a, b)``."""
     out = []
     for x in r.relations:
         if all(n in keep for n in x.nodes):
             out.append(x)
         elif x.name == "nearest" and x.nodes[0] in keep and x.nodes[1] not in keep:
             out.append(Relation("nearest_not", (x.nodes[0],), (r.symbol(x.nodes[1]), x.literals[0])))
+        elif x.name == "holds" and x.nodes[0] not in keep and all(n in keep for n in x.nodes[1:]):
+            out.append(Relation("holds_none", x.nodes[1:], x.literals))
         elif x.name == "reaches" and x.nodes[0] in keep and x.nodes[1] in keep:
             out.append(Relation("touches", x.nodes[:2], ()))  # with no go-between, they touch
     return tuple(out)

@@ -691,7 +691,7 @@ class Tracer:
             return g.covers(a[0], a[1], lit[0])
         if name == "mirror":
             return g.mirror(a[0], a[1], AX[lit[0]])
-        if name in ("nearest", "nearest_not", "settled"):
+        if name in ("nearest", "nearest_not", "nearest_free", "settled"):
             node = a[0]
             if node.generated:
                 return True
@@ -701,6 +701,8 @@ class Tracer:
                 return near is not None and near.nid == a[1].nid
             if name == "nearest_not":
                 return near is None or not self._sym_test(lit[0])(near)
+            if name == "nearest_free":
+                return near is None or not near.terminal or not self._sym_test(lit[0])(near)
             return near is None or not self._sibling(st, near, node, side)
         if name == "rail":
             return (a[0].hi[2] - a[0].lo[2]) <= g.size[2] / 3
@@ -736,6 +738,8 @@ class Tracer:
             return any(n.nid != node.nid and sym_ok(n) and n.c[2] > node.hi[2]
                        and g.overlaps(node, n, 0) and g.overlaps(node, n, 1)
                        for n in st.nodes.values())
+        if name in ("holds", "holds_none"):
+            return self._holds(a, lit[0], assign, st)
         if name == "touches":
             return self.touching(a[0], a[1])
         if name == "reaches":
@@ -793,6 +797,24 @@ class Tracer:
                         for n in self.neighbours(st, node))
             return found if name == "has_neighbour" else not found
         raise AssertionError(name)
+
+    def _holds(self, a: list, symbol: str, assign: dict, st: State) -> bool:
+        """``holds(x, l, r, b, t, symbol)``: no node of symbol but x lies inside the frame
+        of l and r (left and right) and b and t (below and above), within l's depth (for
+        ``holds_none`` the frame alone, x absent).  A carcass then closes round its whole
+        compartment, not round one cell of it while the rest waits outside: a search
+        would otherwise try the carcass round every partial compartment of a grid."""
+        l, r, b, t = a[-4:]
+        sym_ok = self._sym_test(symbol)
+        taken = {x.nid for x in assign.values()}
+        for n in st.nodes.values():
+            if n.nid in taken or n.generated or not sym_ok(n):
+                continue
+            c = n.c
+            if (l.c[0] < c[0] < r.c[0] and b.c[2] < c[2] < t.c[2]
+                    and l.lo[1] <= c[1] <= l.hi[1]):
+                return False
+        return True
 
     def _beyond(self, a: PNode, n: PNode, side: str) -> bool:
         """n lies wholly past a on ``side`` (it may overlap a by less than half a)."""
