@@ -425,3 +425,25 @@ def test_a_bar_handle_of_a_bar_and_two_posts_is_one_handle():
     sticks = [p for p in prims.items if p.kind in ("leg", "pole") and p.hi_mm[1] < -T + 1]
     assert len(handles) == 1 and not sticks, [(p.kind, p.lo_mm, p.hi_mm) for p in prims.items]
     assert handles[0].hi_mm[2] - handles[0].lo_mm[2] > z1 - z0  # bar and posts together
+
+
+def test_a_bottom_on_a_solid_plinth_block_is_two_parts():
+    from flatpack.lex import lex
+    # a bookcase whose plinth is modelled as a closed box, set back 80 mm under the bottom:
+    # the voxels fuse the two; the bottom's lower face, right across the box, parts them
+    W, D, H, T, P = 2800.0, 460.0, 1900.0, 29.0, 118.0
+    parts = [((-W / 2, 0, P), (-W / 2 + T, D, H)), ((W / 2 - T, 0, P), (W / 2, D, H)),
+             ((-W / 2 + T, 0, P), (W / 2 - T, D, P + T)),  # bottom
+             ((-W / 2 + T, 0, H - T), (W / 2 - T, D, H)),  # top
+             ((-W / 2 + T, 0, 900), (W / 2 - T, D, 900 + T)),  # shelf
+             ((-W / 2, 80, 0), (W / 2, D, P))]  # the plinth block, set back at the front
+    mesh = trimesh.util.concatenate([trimesh.creation.box(bounds=np.array(b, float))
+                                     for b in parts])
+    placed = _placed(mesh)
+    prims = lex(voxelize(placed), mesh=placed)
+    low = sorted((p for p in prims.items if p.lo_mm[2] < P + T + 5 and p.kind == "h"),
+                 key=lambda p: p.lo_mm[2])
+    assert len(low) == 2, [(p.kind, p.lo_mm, p.hi_mm) for p in prims.items]
+    block, bottom = low
+    assert bottom.hi_mm[2] - bottom.lo_mm[2] < 2 * T and bottom.lo_mm[1] < 20  # the full bottom
+    assert block.hi_mm[2] <= P + 15 and block.lo_mm[1] > 50  # the block, set back

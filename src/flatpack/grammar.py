@@ -49,7 +49,7 @@ PREDICATES = {
     "nearest_not": (1, ("symbol", "side")), "nearest_free": (1, ("symbol", "side")),
     "touches": (2, ()), "reaches": (3, ()), "bridges": (1, ("symbol",)), "rail": (1, ()),
     "under": (1, ("symbol",)), "stands_on": (1, ("symbol",)), "shallower": (1, ("symbol",)),
-    "holds": (5, ("symbol",)), "holds_none": (4, ("symbol",)),
+    "holds": (3, ("symbol",)), "holds_none": (2, ("symbol",)),
 }
 AXES = ("x", "y", "z")
 PLANES = ("xy", "xz", "yz")
@@ -456,9 +456,9 @@ def augment(g: Grammar) -> tuple[Rule, ...]:
 def _fold_relations(r: Rule, keep: set) -> tuple[Relation, ...]:
     """Relations of a variant: those about removed nodes go, except ``nearest(a, b, side)``,
     which becomes ``nearest_not(a, symbol of b, side)``: an empty compartment means
-    that nothing of its kind is next to a on that side; ``holds(x, l, r, b, t, symbol)``,
-    which becomes ``holds_none(l, r, b, t, symbol)``: with no compartment, nothing of
-    those symbols lies inside the frame; and ``reaches(a, b, c)`` (a touches b, or
+    that nothing of its kind is next to a on that side; ``holds(x, l, r, symbol)``,
+    which becomes ``holds_none(l, r, symbol)``: with no compartment, nothing of those
+    symbols lies between the walls; and ``reaches(a, b, c)`` (a touches b, or
     touches c that touches b), which becomes ``touches(a, b)``."""
     out = []
     for x in r.relations:

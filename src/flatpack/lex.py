@@ -637,13 +637,13 @@ def _refine_edges(lo, hi, moved, planes: FacePlanes, pitch: float) -> None:
 
 
 def _best_seam(samples, lo, hi, t, others, pitch: float, slack: float, share: float,
-               axes=(0, 1, 2)):
+               axes=(0, 1, 2), across_thin: bool = False):
     """The strongest seam across a panel box (mm) of thin axis ``t``, cut across one of
-    ``axes``: (score, axis, position), or None.  Faces of the ``others`` boxes grown into
-    it are no seams."""
+    ``axes`` (and across ``t`` itself when ``across_thin``): (score, axis, position), or
+    None.  Faces of the ``others`` boxes grown into it are no seams."""
     best = None
     for u, (pts, wts) in samples.items():
-        if u == t or u not in axes:
+        if (u == t and not across_thin) or u not in axes:
             continue
         w = [k for k in range(3) if k != u]
         cross = float(np.prod([hi[k] - lo[k] for k in w]))
@@ -671,13 +671,22 @@ def _best_seam(samples, lo, hi, t, others, pitch: float, slack: float, share: fl
             x = lo[u] + (off + bins.min() + 0.5) * 0.5 * pitch
             if sums[off] < share * cross:
                 break
-            if x - lo[u] < 2.5 * pitch or hi[u] - x < 2.5 * pitch:
-                continue  # the panel's own ends
+            # the panel's own ends (across the thickness, its own broad faces, which
+            # lie within a voxel of the box: a panel on a block may be under two thick)
+            end = 1.25 * pitch if u == t else 2.5 * pitch
+            if x - lo[u] < end or hi[u] - x < end:
+                continue
             score = sums[off] / cross
             if best is None or score > best[0]:
                 best = (score, u, x)
             break
     return best
+
+
+# a panel box this many voxels thick or more may be two parts stacked flat, fused by the
+# voxels (a bottom on a solid plinth block): a seam across its thickness splits it
+THICK_SEAM_VOX = 5
+PANEL_LAYER_VOX = 3  # the thickest layer that is a panel lying on the block
 
 
 def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
@@ -694,7 +703,9 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
 
     def split(lo_v, hi_v, t, depth, others):
         lo, hi = grid.to_mm(lo_v), grid.to_mm(hi_v)
-        seam = _best_seam(samples, lo, hi, t, others, pitch, slack, share) if depth < 8 else None
+        thick = hi_v[t] - lo_v[t] >= THICK_SEAM_VOX
+        seam = (_best_seam(samples, lo, hi, t, others, pitch, slack, share, across_thin=thick)
+                if depth < 8 else None)
         if seam is None:
             return [(lo_v, hi_v)]
         _, u, x = seam
@@ -703,9 +714,13 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
         a_hi[u] = c
         b_lo = list(lo_v)
         b_lo[u] = c
+        if u == t and not _layers_differ(filled, (list(lo_v), a_hi), (b_lo, list(hi_v)), t):
+            return [(lo_v, hi_v)]
         out = []
         for plo, phi in ((list(lo_v), a_hi), (b_lo, list(hi_v))):
-            if phi[u] - plo[u] >= 2:  # thinner is the gap between two fronts
+            if u == t:  # two layers: each is whole (the faces of the parts standing on
+                out.append((plo, phi))  # a bottom, let into it, are no seams in it)
+            elif phi[u] - plo[u] >= 2:  # thinner is the gap between two fronts
                 out += split(plo, phi, t, depth + 1, others)
         return out
 
@@ -730,8 +745,49 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
                                        np.array(q.hi) + 2) for q in others), default=0)
             if inside < 0.8 * vol:  # a piece that is only the overlap with a neighbour goes
                 keep.append((plo, phi))
-        out += [_reboxed(p, filled, plo, phi) for plo, phi in keep or pieces]
+        for plo, phi in keep or pieces:
+            if phi[p.axis] - plo[p.axis] < p.hi[p.axis] - p.lo[p.axis]:
+                out.append(_layer_piece(p, filled, plo, phi, grid))
+            else:
+                out.append(_reboxed(p, filled, plo, phi))
     return out
+
+
+def _layers_differ(filled: np.ndarray, a, b, t: int, by: int = 3) -> bool:
+    """Are two layers of a box (lo, hi in voxels, stacked along t) a panel on a block:
+    footprints that differ by ``by`` voxels or more at some edge, the wider layer panel
+    thin, the narrower one at least two voxels thick?  A bottom over a recessed plinth
+    block is; a thick top modelled as two slabs (one part to a workshop) is not, nor a
+    top with a raised field or bevel on its face."""
+    boxes = []
+    for lo, hi in (a, b):
+        idx = np.argwhere(filled[tuple(slice(int(p), int(q)) for p, q in zip(lo, hi))])
+        if len(idx) == 0:
+            return False
+        boxes.append((np.asarray(lo) + idx.min(axis=0), np.asarray(lo) + idx.max(axis=0) + 1))
+    (alo, ahi), (blo, bhi) = boxes
+    if not any(abs(int(alo[k]) - int(blo[k])) >= by or abs(int(ahi[k]) - int(bhi[k])) >= by
+               for k in range(3) if k != t):
+        return False
+    foot = [float(np.prod([hi[k] - lo[k] for k in range(3) if k != t])) for lo, hi in boxes]
+    (small_lo, small_hi), (big_lo, big_hi) = (boxes[int(np.argmin(foot))],
+                                              boxes[1 - int(np.argmin(foot))])
+    # the wider layer a panel (a thick top over a recessed apron box stays one part: the
+    # legs run up through both), the narrower one no sliver on its face
+    return int(big_hi[t] - big_lo[t]) <= PANEL_LAYER_VOX and int(small_hi[t] - small_lo[t]) >= 2
+
+
+def _layer_piece(p: Primitive, filled: np.ndarray, lo, hi, grid: VoxelGrid) -> Primitive:
+    """One layer of a thick box cut across its thickness: its filled voxels' own box,
+    classified afresh (the slab of a plinth block under a bottom is no panel's half)."""
+    sl = tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))
+    idx = np.argwhere(filled[sl])
+    if len(idx) == 0:
+        return _reboxed(p, filled, lo, hi)
+    lo2 = np.asarray(lo) + idx.min(axis=0)
+    hi2 = np.asarray(lo) + idx.max(axis=0) + 1
+    n = int(filled[tuple(slice(int(a), int(b)) for a, b in zip(lo2, hi2))].sum())
+    return _make_primitive(p.id, lo2, hi2, 0, n, grid, None)
 
 
 def join_stacked_panels(items: list, grid: VoxelGrid, samples, planes=None,

@@ -799,19 +799,19 @@ class Tracer:
         raise AssertionError(name)
 
     def _holds(self, a: list, symbol: str, assign: dict, st: State) -> bool:
-        """``holds(x, l, r, b, t, symbol)``: no node of symbol but x lies inside the frame
-        of l and r (left and right) and b and t (below and above), within l's depth (for
-        ``holds_none`` the frame alone, x absent).  A carcass then closes round its whole
+        """``holds(x, l, r, symbol)``: no node of symbol but x lies between the walls l
+        and r: its centre between theirs across x and inside l's height and depth (for
+        ``holds_none`` the walls alone, x absent).  A carcass then closes round its whole
         compartment, not round one cell of it while the rest waits outside: a search
         would otherwise try the carcass round every partial compartment of a grid."""
-        l, r, b, t = a[-4:]
+        l, r = a[-2:]
         sym_ok = self._sym_test(symbol)
         taken = {x.nid for x in assign.values()}
         for n in st.nodes.values():
             if n.nid in taken or n.generated or not sym_ok(n):
                 continue
             c = n.c
-            if (l.c[0] < c[0] < r.c[0] and b.c[2] < c[2] < t.c[2]
+            if (l.c[0] < c[0] < r.c[0] and l.lo[2] <= c[2] <= l.hi[2]
                     and l.lo[1] <= c[1] <= l.hi[1]):
                 return False
         return True
