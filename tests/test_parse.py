@@ -353,3 +353,25 @@ def test_a_grid_of_cells_parses_without_trying_every_order():
     assert res.ok, res.reason
     assert res.labels == roles
     assert res.search_steps < 5000
+
+
+def _etagere(posts_to_top: bool = True):
+    """Four corner posts and four shelves between them (an etagere); with ``posts_to_top``
+    false, the posts stop under the top shelf, as a table's legs do under its top."""
+    h = 80 if posts_to_top else 76
+    boxes = [("leg", (0, 0, 0), (2, 2, h)), ("leg", (28, 0, 0), (30, 2, h)),
+             ("leg", (0, 12, 0), (2, 14, h)), ("leg", (28, 12, 0), (30, 14, h))]
+    for z in (2, 26, 52):
+        boxes.append(("h", (2, 0, z), (28, 14, z + 2)))
+    boxes.append(("h", (2, 0, 76), (28, 14, 80)) if posts_to_top else ("h", (0, 0, 76), (30, 14, 80)))
+    return boxes
+
+
+def test_shelves_between_four_corner_posts_are_an_open_shelf_unit():
+    g = load_grammar(GRAMMAR_DIR / "cabinet-3d.toml")
+    res = P.parse_graph(g, graph_from_boxes(_etagere()).main, _budget())
+    assert res.ok, res.reason
+    assert res.labels == {1: "post", 2: "post", 3: "post", 4: "post", 5: "shelf", 6: "shelf",
+                          7: "shelf", 8: "shelf"}
+    # legs that stop under the top are a table's, not posts
+    assert not P.parse_graph(g, graph_from_boxes(_etagere(False)).main, _budget()).ok
