@@ -375,3 +375,18 @@ def test_shelves_between_four_corner_posts_are_an_open_shelf_unit():
                           7: "shelf", 8: "shelf"}
     # legs that stop under the top are a table's, not posts
     assert not P.parse_graph(g, graph_from_boxes(_etagere(False)).main, _budget()).ok
+
+
+def test_an_open_bookcase_with_rails_under_its_top():
+    # no back panel: a rail at the back and a fascia at the front, both under the top
+    # between the sides; the fascia is fixed (no handle, nothing hung), not a drawer
+    g = load_grammar(GRAMMAR_DIR / "cabinet-3d.toml")
+    boxes = [("h", (2, 0, 4), (58, 30, 6)), ("h", (2, 0, 98), (58, 30, 100)),
+             ("v", (0, 0, 0), (2, 30, 100)), ("v", (58, 0, 0), (60, 30, 100)),
+             ("h", (2, 0, 50), (58, 30, 52)),
+             ("f", (2, 2, 90), (58, 4, 98)),     # front rail, set back a little
+             ("f", (2, 28, 90), (58, 30, 98))]   # back rail, flush with the back
+    res = P.parse_graph(g, graph_from_boxes(boxes).main, _budget())
+    assert res.ok, res.reason
+    assert res.labels[6] == "front-rail" and res.labels[7] == "back-rail"
+    assert not res.completed or all(c["role"] != "k" for c in res.completed)
