@@ -357,13 +357,14 @@ def test_an_l_shaped_side_is_two_panels_that_do_not_share_wood():
         assert high.hi_mm[1] - high.lo_mm[1] < hutch_d + 20
 
 
-@pytest.mark.parametrize("mid", [0.0, 2.0, 3.0, 7.0, 8.0, 11.0])
-def test_two_doors_hung_a_little_apart_are_two_fronts(mid):
+@pytest.mark.parametrize("mid, gap", [(0.0, 2.0), (2.0, 2.0), (3.0, 2.0), (7.0, 2.0), (8.0, 2.0),
+                                      (11.0, 2.0), (0.0, 5.0), (3.0, 5.0), (6.0, 5.0)])
+def test_two_doors_hung_a_little_apart_are_two_fronts(mid, gap):
     from flatpack.lex import lex
-    # 11 mm doors 2 mm apart: each end face covers under half the voxel box's section,
-    # and where the gap falls on the seam search's bins decides whether the two faces
-    # are counted together (at these positions they fall in two bins)
-    *_, parts = _desk_with_hutch(door_gap=2.0, mid=mid, door_t=11.0)
+    # 11 mm doors 2 or 5 mm apart: each end face covers under half the voxel box's
+    # section, and where the gap falls on the seam search's bins decides whether the two
+    # faces are counted together (at these positions they fall in two or three bins)
+    *_, parts = _desk_with_hutch(door_gap=gap, mid=mid, door_t=11.0)
     mesh = trimesh.util.concatenate([trimesh.creation.box(bounds=np.array(b, float))
                                      for b in parts])
     placed = _placed(mesh)

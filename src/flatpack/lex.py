@@ -664,9 +664,9 @@ def _best_seam(samples, lo, hi, t, others, pitch: float, slack: float, share: fl
         pos = sub[:, u]
         bins = np.round((pos - lo[u]) / (0.5 * pitch)).astype(int)
         sums = np.bincount(bins - bins.min(), weights=wts[idx])
-        # a window of two bins: the end faces of two parts with a gap between them (two
-        # doors hung 2 mm apart) are one seam
-        sums = sums + np.append(sums[1:], 0.0)
+        # a window of three bins (1.5 voxels): the end faces of two parts with a gap
+        # between them (two doors hung 2 to 5 mm apart) are one seam
+        sums = sums + np.append(sums[1:], 0.0) + np.append(sums[2:], [0.0, 0.0])
         for off in np.argsort(-sums):
             x = lo[u] + (off + bins.min() + 0.5) * 0.5 * pitch
             if sums[off] < share * cross:
