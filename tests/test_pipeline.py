@@ -428,11 +428,13 @@ def test_a_bar_handle_of_a_bar_and_two_posts_is_one_handle():
     assert handles[0].hi_mm[2] - handles[0].lo_mm[2] > z1 - z0  # bar and posts together
 
 
-def test_a_bottom_on_a_solid_plinth_block_is_two_parts():
+@pytest.mark.parametrize("W, H", [(2800.0, 1900.0), (1600.0, 1200.0)])
+def test_a_bottom_on_a_solid_plinth_block_is_two_parts(W, H):
     from flatpack.lex import lex
     # a bookcase whose plinth is modelled as a closed box, set back 80 mm under the bottom:
     # the voxels fuse the two; the bottom's lower face, right across the box, parts them
-    W, D, H, T, P = 2800.0, 460.0, 1900.0, 29.0, 118.0
+    # (at the finer voxels of the smaller case the fused box is a stick, not a panel)
+    D, T, P = 460.0, 29.0, 118.0
     parts = [((-W / 2, 0, P), (-W / 2 + T, D, H)), ((W / 2 - T, 0, P), (W / 2, D, H)),
              ((-W / 2 + T, 0, P), (W / 2 - T, D, P + T)),  # bottom
              ((-W / 2 + T, 0, H - T), (W / 2 - T, D, H)),  # top
@@ -448,3 +450,22 @@ def test_a_bottom_on_a_solid_plinth_block_is_two_parts():
     block, bottom = low
     assert bottom.hi_mm[2] - bottom.lo_mm[2] < 2 * T and bottom.lo_mm[1] < 20  # the full bottom
     assert block.hi_mm[2] <= P + 15 and block.lo_mm[1] > 50  # the block, set back
+
+
+def test_a_top_with_a_raised_field_stays_one_panel():
+    from flatpack.lex import lex
+    # a 40 mm table top whose upper face is a field 20 mm proud, set in 30 mm from the
+    # edges (a bevelled or fielded top): a face plane runs right across the box, but the
+    # narrower layer is thinner than the top, no block: one part
+    W, D, H = 1600.0, 800.0, 420.0
+    parts = [((-W / 2, 0, H - 60), (W / 2, D, H - 20)),  # the top
+             ((-W / 2 + 30, 30, H - 20), (W / 2 - 30, D - 30, H))]  # its raised field
+    for x in (-W / 2 + 40, W / 2 - 100):
+        for y in (40, D - 100):
+            parts.append(((x, y, 0), (x + 60, y + 60, H - 60)))  # legs
+    mesh = trimesh.util.concatenate([trimesh.creation.box(bounds=np.array(b, float))
+                                     for b in parts])
+    placed = _placed(mesh)
+    prims = lex(voxelize(placed), mesh=placed)
+    tops = [p for p in prims.items if p.kind == "h"]
+    assert len(tops) == 1, [(p.kind, p.lo_mm, p.hi_mm) for p in prims.items]

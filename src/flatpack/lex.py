@@ -686,7 +686,7 @@ def _best_seam(samples, lo, hi, t, others, pitch: float, slack: float, share: fl
 # a panel box this many voxels thick or more may be two parts stacked flat, fused by the
 # voxels (a bottom on a solid plinth block): a seam across its thickness splits it
 THICK_SEAM_VOX = 5
-PANEL_LAYER_VOX = 3  # the thickest layer that is a panel lying on the block
+PANEL_LAYER_VOX = 4  # the thickest layer that is a panel lying on the block (3 + a voxel of rounding)
 
 
 def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
@@ -701,10 +701,11 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
     filled = np.asarray(grid.filled)
     slack = (0.25 if planes is not None else 0.5) * pitch  # boxes on the mesh's planes are exact
 
-    def split(lo_v, hi_v, t, depth, others):
+    def split(lo_v, hi_v, t, depth, others, only_thin=False):
         lo, hi = grid.to_mm(lo_v), grid.to_mm(hi_v)
         thick = hi_v[t] - lo_v[t] >= THICK_SEAM_VOX
-        seam = (_best_seam(samples, lo, hi, t, others, pitch, slack, share, across_thin=thick)
+        seam = (_best_seam(samples, lo, hi, t, others, pitch, slack, share, across_thin=thick,
+                           axes=(t,) if only_thin else (0, 1, 2))
                 if depth < 8 else None)
         if seam is None:
             return [(lo_v, hi_v)]
@@ -728,11 +729,20 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
     mm = {id(q): _mm_box(q, grid, planes) for q in items
           if q.kind in ("h", "v", "f", "leg", "pole")}
     for p in items:
-        if p.kind not in ("h", "v", "f"):
+        if p.kind in ("h", "v", "f"):
+            t = p.axis
+        elif p.kind in ("pole", "block") and p.shape == "box":
+            # a panel fused with the block under it may be classed a stick or a block:
+            # only a seam across its thinnest axis can part them
+            t = int(np.argmin(np.subtract(p.hi, p.lo)))
+            if p.hi[t] - p.lo[t] < THICK_SEAM_VOX:
+                out.append(p)
+                continue
+        else:
             out.append(p)
             continue
         boxes = [mm[id(q)] for q in items if q is not p and id(q) in mm]
-        pieces = split(list(p.lo), list(p.hi), p.axis, 0, boxes)
+        pieces = split(list(p.lo), list(p.hi), t, 0, boxes, only_thin=p.kind not in ("h", "v", "f"))
         if len(pieces) == 1:
             out.append(p)
             continue
@@ -746,7 +756,7 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
             if inside < 0.8 * vol:  # a piece that is only the overlap with a neighbour goes
                 keep.append((plo, phi))
         for plo, phi in keep or pieces:
-            if phi[p.axis] - plo[p.axis] < p.hi[p.axis] - p.lo[p.axis]:
+            if phi[t] - plo[t] < p.hi[t] - p.lo[t]:
                 out.append(_layer_piece(p, filled, plo, phi, grid))
             else:
                 out.append(_reboxed(p, filled, plo, phi))
@@ -756,7 +766,7 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
 def _layers_differ(filled: np.ndarray, a, b, t: int, by: int = 3) -> bool:
     """Are two layers of a box (lo, hi in voxels, stacked along t) a panel on a block:
     footprints that differ by ``by`` voxels or more at some edge, the wider layer panel
-    thin, the narrower one at least two voxels thick?  A bottom over a recessed plinth
+    thin, the narrower one thicker than it?  A bottom over a recessed plinth
     block is; a thick top modelled as two slabs (one part to a workshop) is not, nor a
     top with a raised field or bevel on its face."""
     boxes = []
@@ -773,8 +783,10 @@ def _layers_differ(filled: np.ndarray, a, b, t: int, by: int = 3) -> bool:
     (small_lo, small_hi), (big_lo, big_hi) = (boxes[int(np.argmin(foot))],
                                               boxes[1 - int(np.argmin(foot))])
     # the wider layer a panel (a thick top over a recessed apron box stays one part: the
-    # legs run up through both), the narrower one no sliver on its face
-    return int(big_hi[t] - big_lo[t]) <= PANEL_LAYER_VOX and int(small_hi[t] - small_lo[t]) >= 2
+    # legs run up through both), the narrower one a block thicker than it, no raised field
+    # or bevel on its face
+    big_t, small_t = int(big_hi[t] - big_lo[t]), int(small_hi[t] - small_lo[t])
+    return big_t <= PANEL_LAYER_VOX and small_t > max(1, big_t)
 
 
 def _layer_piece(p: Primitive, filled: np.ndarray, lo, hi, grid: VoxelGrid) -> Primitive:
