@@ -804,15 +804,15 @@ class Tracer:
         ``holds_none`` the walls alone, x absent).  A carcass then closes round its whole
         compartment, not round one cell of it while the rest waits outside: a search
         would otherwise try the carcass round every partial compartment of a grid."""
-        l, r = a[-2:]
+        left, right = a[-2:]
         sym_ok = self._sym_test(symbol)
         taken = {x.nid for x in assign.values()}
         for n in st.nodes.values():
             if n.nid in taken or n.generated or not sym_ok(n):
                 continue
             c = n.c
-            if (l.c[0] < c[0] < r.c[0] and l.lo[2] <= c[2] <= l.hi[2]
-                    and l.lo[1] <= c[1] <= l.hi[1]):
+            if (left.c[0] < c[0] < right.c[0] and left.lo[2] <= c[2] <= left.hi[2]
+                    and left.lo[1] <= c[1] <= left.hi[1]):
                 return False
         return True
 
