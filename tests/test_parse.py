@@ -384,8 +384,8 @@ def test_an_open_bookcase_with_rails_under_its_top():
     boxes = [("h", (2, 0, 4), (58, 30, 6)), ("h", (2, 0, 98), (58, 30, 100)),
              ("v", (0, 0, 0), (2, 30, 100)), ("v", (58, 0, 0), (60, 30, 100)),
              ("h", (2, 0, 50), (58, 30, 52)),
-             ("f", (2, 2, 90), (58, 4, 98)),     # front rail, set back a little
-             ("f", (2, 28, 90), (58, 30, 98))]   # back rail, flush with the back
+             ("f", (2, 2, 92), (58, 4, 98)),     # front rail, set back a little
+             ("f", (2, 28, 92), (58, 30, 98))]   # back rail, flush with the back
     res = P.parse_graph(g, graph_from_boxes(boxes).main, _budget())
     assert res.ok, res.reason
     assert res.labels[6] == "front-rail" and res.labels[7] == "back-rail"

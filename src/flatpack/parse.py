@@ -463,7 +463,8 @@ class Tracer:
         self._index_consumers()
 
     # -- fail fast: a primitive no rule can ever take
-    STATIC_UNARY = ("on_floor", "off_floor", "near_top", "tall", "long", "centred", "low", "rail")
+    STATIC_UNARY = ("on_floor", "off_floor", "near_top", "tall", "long", "centred", "low", "rail",
+                    "strip")
     # about the node and its neighbours' kinds: true on the primitives as they are, or never
     NEIGHBOUR_UNARY = ("shallower",)
 
@@ -706,6 +707,9 @@ class Tracer:
             return near is None or not self._sibling(st, near, node, side)
         if name == "rail":
             return (a[0].hi[2] - a[0].lo[2]) <= g.size[2] / 3
+        if name == "strip":  # a rail, not a drawer front: eight times as long as it is wide
+            ext = sorted(a[0].hi[k] - a[0].lo[k] for k in range(3))
+            return ext[2] >= 8 * ext[1]
         if name == "bridges":
             node = a[0]
             if node.generated:
@@ -941,7 +945,7 @@ class Tracer:
     MONOTONE = {"below", "above", "left_of", "right_of", "front_of", "behind", "spans",
                 "between", "within", "overlaps", "level", "smaller", "mirror", "at_back",
                 "at_front", "covers", "precedes", "touches", "reaches", "on_floor",
-                "off_floor", "near_top", "tall", "long", "centred", "low", "rail",
+                "off_floor", "near_top", "tall", "long", "centred", "low", "rail", "strip",
                 "has_neighbour", "bounded", "bridges", "under", "stands_on", "shallower"}
 
     def _leaf_only(self):
