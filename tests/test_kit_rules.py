@@ -262,3 +262,13 @@ def test_holes_crossing_in_a_thin_leg_collide():
                  diameter_mm=8.0, depth_mm=13.0, connector="C3", through=False, kind="drill")
     assert _collide(front, side, size) and _collide(side, front, size)
     assert not _collide(front, lower, size)
+
+
+def test_a_piece_stuck_on_a_front_is_screwed_to_it_and_a_shelf_is_not():
+    from flatpack.joints import recipe_for
+    # fronts are joined only by their hinges or drawer boxes, but a trim on a door (a knob
+    # no rule took as a handle) must be fixed to it, or it is a part joined to nothing
+    assert recipe_for("trim", "door")[0] == ["screw-3.5x16"]
+    assert recipe_for("trim", "drawer")[0] == ["screw-3.5x16"]
+    assert recipe_for("shelf", "door")[0] == []
+    assert recipe_for("shelf", "post")[0] == ["screw-4x40"]
