@@ -732,10 +732,12 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
         if p.kind in ("h", "v", "f"):
             t = p.axis
         elif p.kind in ("pole", "block") and p.shape == "box":
-            # a panel fused with the block under it may be classed a stick or a block:
-            # only a seam across its thinnest axis can part them
+            # a panel fused with the block under it may be classed a stick or a block, a
+            # flat one (a square leg is no such thing): only a seam across its thinnest
+            # axis can part them
+            size = np.sort(np.subtract(p.hi, p.lo))
             t = int(np.argmin(np.subtract(p.hi, p.lo)))
-            if p.hi[t] - p.lo[t] < THICK_SEAM_VOX:
+            if size[0] < THICK_SEAM_VOX or size[1] < 2 * size[0]:
                 out.append(p)
                 continue
         else:
