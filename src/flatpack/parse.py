@@ -1474,12 +1474,10 @@ def load_builtin(name_or_type: str) -> list[Grammar]:
 def rank_results(candidates) -> ParseResult:
     """The best of several parses, each given with the model size it was parsed at.
 
-    A parse that reaches S beats one that does not; among those that do, one by the
-    regular rules beats one that needed a grammar's fallback rules (a table on legs read
-    as shelves on posts), then the model's proportions against real products of each
-    type decide, then fewer completed parts, then the grammar's name (so the choice
-    never depends on the order tried).  Among failures the one that left fewest
-    primitives unmatched is reported."""
+    A parse that reaches S beats one that does not; among those that do, the model's
+    proportions against real products of each type decide, then fewer completed parts,
+    then the grammar's name (so the choice never depends on the order tried).  Among
+    failures the one that left fewest primitives unmatched is reported."""
     from .orient import proportion_distance
 
     ok = [(r, size) for r, size in candidates if r.ok]
@@ -1487,8 +1485,7 @@ def rank_results(candidates) -> ParseResult:
         def rank(pair):
             r, size = pair
             prop = proportion_distance(size, r.furniture_type) if r.furniture_type else 0.0
-            fallback = any(app.rule.fallback for app in r.applied)
-            return (fallback, round(prop, 3), len(r.completed), r.grammar)
+            return (round(prop, 3), len(r.completed), r.grammar)
         return min(ok, key=rank)[0]
     return min((r for r, _ in candidates), key=lambda r: (len(r.unmatched), r.grammar))
 
