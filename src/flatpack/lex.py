@@ -735,9 +735,10 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
             # a panel fused with the block under it may be classed a stick or a block, a
             # flat one (a square leg is no such thing): only a seam across its thinnest
             # axis can part them
-            size = np.sort(np.subtract(p.hi, p.lo))
-            t = int(np.argmin(np.subtract(p.hi, p.lo)))
-            if size[0] < THICK_SEAM_VOX or size[1] < 2 * size[0]:
+            size = np.subtract(p.hi, p.lo)
+            t = int(np.argmin(size))
+            thin, mid = np.sort(size)[:2]
+            if thin < THICK_SEAM_VOX or mid < 2 * thin:
                 out.append(p)
                 continue
         else:
@@ -771,19 +772,16 @@ def _layers_differ(filled: np.ndarray, a, b, t: int, by: int = 3) -> bool:
     thin, the narrower one thicker than it?  A bottom over a recessed plinth
     block is; a thick top modelled as two slabs (one part to a workshop) is not, nor a
     top with a raised field or bevel on its face."""
-    boxes = []
-    for lo, hi in (a, b):
-        idx = np.argwhere(filled[tuple(slice(int(p), int(q)) for p, q in zip(lo, hi))])
-        if len(idx) == 0:
-            return False
-        boxes.append((np.asarray(lo) + idx.min(axis=0), np.asarray(lo) + idx.max(axis=0) + 1))
-    (alo, ahi), (blo, bhi) = boxes
+    boxes = [_filled_box(filled, lo, hi) for lo, hi in (a, b)]
+    if any(bx is None for bx in boxes):
+        return False
+    (alo, ahi, _), (blo, bhi, _) = boxes
     if not any(abs(int(alo[k]) - int(blo[k])) >= by or abs(int(ahi[k]) - int(bhi[k])) >= by
                for k in range(3) if k != t):
         return False
-    foot = [float(np.prod([hi[k] - lo[k] for k in range(3) if k != t])) for lo, hi in boxes]
-    (small_lo, small_hi), (big_lo, big_hi) = (boxes[int(np.argmin(foot))],
-                                              boxes[1 - int(np.argmin(foot))])
+    foot = [float(np.prod([hi[k] - lo[k] for k in range(3) if k != t])) for lo, hi, _ in boxes]
+    small = int(np.argmin(foot))
+    (small_lo, small_hi, _), (big_lo, big_hi, _) = boxes[small], boxes[1 - small]
     # the wider layer a panel (a thick top over a recessed apron box stays one part: the
     # legs run up through both), the narrower one a block thicker than it, no raised field
     # or bevel on its face
@@ -791,17 +789,21 @@ def _layers_differ(filled: np.ndarray, a, b, t: int, by: int = 3) -> bool:
     return big_t <= PANEL_LAYER_VOX and small_t > max(1, big_t)
 
 
+def _filled_box(filled: np.ndarray, lo, hi):
+    """The box of the filled voxels inside lo..hi (voxels) and their count, or None."""
+    idx = np.argwhere(filled[tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))])
+    if len(idx) == 0:
+        return None
+    return np.asarray(lo) + idx.min(axis=0), np.asarray(lo) + idx.max(axis=0) + 1, len(idx)
+
+
 def _layer_piece(p: Primitive, filled: np.ndarray, lo, hi, grid: VoxelGrid) -> Primitive:
     """One layer of a thick box cut across its thickness: its filled voxels' own box,
     classified afresh (the slab of a plinth block under a bottom is no panel's half)."""
-    sl = tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))
-    idx = np.argwhere(filled[sl])
-    if len(idx) == 0:
+    box = _filled_box(filled, lo, hi)
+    if box is None:
         return _reboxed(p, filled, lo, hi)
-    lo2 = np.asarray(lo) + idx.min(axis=0)
-    hi2 = np.asarray(lo) + idx.max(axis=0) + 1
-    n = int(filled[tuple(slice(int(a), int(b)) for a, b in zip(lo2, hi2))].sum())
-    return _make_primitive(p.id, lo2, hi2, 0, n, grid, None)
+    return _make_primitive(p.id, box[0], box[1], 0, box[2], grid, None)
 
 
 def join_stacked_panels(items: list, grid: VoxelGrid, samples, planes=None,
