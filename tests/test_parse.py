@@ -18,7 +18,7 @@ EXAMPLE_NAMES = sorted(p.stem for p in EXAMPLES.glob("*.obj"))
 
 
 def _budget(steps=200_000, seconds=5.0):
-    return P.Budget(max_steps=steps, deadline=time.perf_counter() + seconds)
+    return P.Budget.within(steps, seconds)
 
 
 # ---------------------------------------------------------------- the paper's figure 5

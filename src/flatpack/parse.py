@@ -59,13 +59,28 @@ class Applied:
 
 @dataclass
 class Budget:
+    """Matching steps and a deadline on ``Budget.clock``: the CPU seconds of this
+    process, so a loaded machine makes a search slower but never changes which tier
+    (and so which derivation) it ends in."""
     max_steps: int
     deadline: float
     steps: int = 0
 
+    clock = staticmethod(time.process_time)
+
+    @classmethod
+    def within(cls, max_steps: int, seconds: float, steps: int = 0) -> "Budget":
+        return cls(max_steps=max_steps, deadline=cls.clock() + seconds, steps=steps)
+
+    def seconds_left(self) -> float:
+        return max(0.0, self.deadline - self.clock())
+
+    def spent(self) -> bool:
+        return self.steps >= self.max_steps or self.clock() > self.deadline
+
     def tick(self) -> None:
         self.steps += 1
-        if self.steps > self.max_steps or (self.steps % 256 == 0 and time.perf_counter() > self.deadline):
+        if self.steps > self.max_steps or (self.steps % 256 == 0 and self.clock() > self.deadline):
             raise _OutOfBudget()
 
 
@@ -1395,9 +1410,8 @@ def parse_graph(grammar: Grammar, graph: PrimitiveGraph, budget: Budget) -> Pars
         done_keys.add(key)
         tracer.attached = attached
         left = len(tiers) - k
-        tier_budget = Budget(max_steps=budget.steps + max(1, (budget.max_steps - budget.steps) // left),
-                             deadline=time.perf_counter() + max(0.0, budget.deadline - time.perf_counter()) / left,
-                             steps=budget.steps)
+        tier_budget = Budget.within(budget.steps + max(1, (budget.max_steps - budget.steps) // left),
+                                    budget.seconds_left() / left, steps=budget.steps)
         tracer.budget = tier_budget
         try:
             st0 = State(nodes)
@@ -1417,7 +1431,7 @@ def parse_graph(grammar: Grammar, graph: PrimitiveGraph, budget: Budget) -> Pars
         if tracer.best_nodes is not None and (
                 best_tracer is None or len(tracer.best_nodes) < len(best_tracer.best_nodes)):
             best_tracer = tracer
-        if time.perf_counter() > budget.deadline or budget.steps >= budget.max_steps:
+        if budget.spent():
             break
     if trail is not None:
         res = _result(grammar, graph, trail, tracer.geo, attached)
@@ -1497,18 +1511,17 @@ def parse(analysis, furniture_type: str = "auto", grammars: list[Grammar] | None
     With ``--type auto`` every grammar is tried; when several parse, the tie is
     broken by the model's proportions against real products of each type, then
     by fewer completed parts (docs/parsing.md).  The search is bounded by
-    ``max_steps`` matching steps per grammar and ``time_limit_s`` seconds in all
+    ``max_steps`` matching steps per grammar and ``time_limit_s`` CPU seconds in all
     (shared out between the grammars), and fails cleanly at the limit.
     """
     grammars = grammars if grammars is not None else load_builtin(furniture_type)
     if not grammars:
         raise ParseError(f"no grammar for furniture type {furniture_type!r}")
     results = []
-    deadline = time.perf_counter() + time_limit_s
+    total = Budget.within(0, time_limit_s)
     for k, g in enumerate(grammars):
         # each grammar its share of the time left, so the first cannot starve the others
-        share = max(0.0, deadline - time.perf_counter()) / (len(grammars) - k)
-        budget = Budget(max_steps=max_steps, deadline=time.perf_counter() + share)
+        budget = Budget.within(max_steps, total.seconds_left() / (len(grammars) - k))
         best = None
         for gi, graph in enumerate(analysis.graphs.graphs):
             r = parse_graph(g, graph, budget)
