@@ -469,3 +469,23 @@ def test_a_top_with_a_raised_field_stays_one_panel():
     prims = lex(voxelize(placed), mesh=placed)
     tops = [p for p in prims.items if p.kind == "h"]
     assert len(tops) == 1, [(p.kind, p.lo_mm, p.hi_mm) for p in prims.items]
+
+
+@pytest.mark.parametrize("yaw_deg", [10.0, 30.0])
+def test_a_table_turned_about_its_up_axis_is_squared_by_its_few_upright_faces(yaw_deg):
+    # the top carries most of the face area, the edges and legs a few per cent: they
+    # still agree on one direction, and squaring to it tightens the box
+    from flatpack.orient import principal_frame
+    # a low table: its upright faces carry under 8% of the area
+    parts = [((-900, -500, 400), (900, 500, 420))] + [
+        ((x, y, 0), (x + 30, y + 30, 400)) for x in (-870, 840) for y in (-470, 440)]
+    mesh = trimesh.util.concatenate([trimesh.creation.box(bounds=np.array(b, float))
+                                     for b in parts])
+    t = np.radians(yaw_deg)
+    turn = np.array([[np.cos(t), -np.sin(t), 0], [np.sin(t), np.cos(t), 0], [0, 0, 1]])
+    v = np.asarray(mesh.vertices, float) @ turn.T
+    frame = principal_frame(v, np.asarray(mesh.faces))
+    assert frame is not None
+    squared = v @ frame.T
+    ext = squared.max(0) - squared.min(0)
+    assert ext == pytest.approx([1800, 1000, 420], abs=1.0)

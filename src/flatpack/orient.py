@@ -37,6 +37,9 @@ UNIT_MM = {"mm": 1.0, "cm": 10.0, "m": 1000.0, "in": 25.4}
 AXES = {"x": (0, 1), "y": (1, 1), "z": (2, 1), "-x": (0, -1), "-y": (1, -1), "-z": (2, -1)}
 _COARSE_RES = 72
 _ALIGN_TOL_DEG = 1.0
+# a second direction is trusted when it and its perpendicular carry this share of the
+# faces square to the first (or 8% of all the area)
+PEAK_SHARE = 0.5
 # The usual up axis of a file format, as a prior of this weight: glTF is +Y by
 # its specification, OFF files of the shape benchmarks are +Y, STL/PLY/3MF come
 # from CAD and printing where +Z is up.  OBJ and DAE have no convention (both
@@ -110,7 +113,11 @@ def principal_frame(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray | Non
     d2 = refine(d2 / np.linalg.norm(d2))
     d2 = d2 - (d2 @ d1) * d1
     d2 /= np.linalg.norm(d2)
-    if support(d2) < 0.08 * total:
+    # the faces a second direction can come from are those square to the first: a
+    # table's top carries most of the area, and its edges and legs are a few per cent
+    square_to_d1 = area[np.abs(n @ d1) < math.sin(math.radians(4.0))].sum()
+    on_d2 = support(d2) + support(np.cross(d1, d2))
+    if support(d2) < 0.08 * total and on_d2 < PEAK_SHARE * square_to_d1:
         # only one trusted direction: square that one, keep the rest near the file axes
         d2 = None
     frame = _frame_near_identity(d1, d2)
