@@ -489,3 +489,17 @@ def test_a_table_turned_about_its_up_axis_is_squared_by_its_few_upright_faces(ya
     squared = v @ frame.T
     ext = squared.max(0) - squared.min(0)
     assert ext == pytest.approx([1800, 1000, 420], abs=1.0)
+
+
+def test_an_up_axis_tied_with_its_opposite_is_retried_last():
+    # a bookcase wider than tall, covered top and bottom: x and -x score the same, so
+    # when x gives no derivation the next guess worth a parse is another axis
+    from flatpack.orient import _mirrors_last
+    scores = {(0, 1): (2.19, ""), (0, -1): (2.19, ""), (2, 1): (1.78, ""), (1, 1): (1.57, ""),
+              (2, -1): (1.47, ""), (1, -1): (1.27, "")}
+    ranked = sorted(scores, key=lambda k: -scores[k][0])
+    assert _mirrors_last(ranked, scores)[:2] == [(0, 1), (2, 1)]
+    assert _mirrors_last(ranked, scores)[-1] == (0, -1)
+    scores[(0, -1)] = (2.0, "")  # an opposite that scores lower keeps its rank
+    ranked = sorted(scores, key=lambda k: -scores[k][0])
+    assert _mirrors_last(ranked, scores) == ranked

@@ -396,7 +396,7 @@ def orient(mesh: MeshInput, options: OrientOptions = OrientOptions()) -> PlacedM
     if up_inferred:
         prior = FORMAT_UP.get(mesh.file_format)
         scores = score_orientations(occ, extents, options.furniture_type, prior)
-        ranked = sorted(scores, key=lambda k: (-scores[k][0], k != prior))
+        ranked = _mirrors_last(sorted(scores, key=lambda k: (-scores[k][0], k != prior)), scores)
         best = scores[ranked[0]][0]
         up_alternatives = sum(1 for k in ranked[1:UP_ALT_MAX + 1]
                               if scores[k][0] >= best - UP_ALT_MARGIN)
@@ -448,6 +448,18 @@ def orient(mesh: MeshInput, options: OrientOptions = OrientOptions()) -> PlacedM
     log.info("oriented: up %s, front %s, %.4g mm/unit (%s), size %s mm",
              placed.up, placed.front, scale, source, np.round(placed.extents_mm).tolist())
     return placed
+
+
+def _mirrors_last(ranked: list, scores: dict) -> list:
+    """``ranked`` with each axis that scores the same as its opposite ranked above it moved
+    to the end: the cues cannot tell the two apart (a bookcase wider than tall, covered top
+    and bottom), so the next guess worth a parse is another axis."""
+    first, later = [], []
+    for k in ranked:
+        opp = (k[0], -k[1])
+        tied = opp in first and abs(scores[k][0] - scores[opp][0]) < 1e-9
+        (later if tied else first).append(k)
+    return first + later
 
 
 def _file_axis(frame, ax_sign):

@@ -16,9 +16,10 @@ from .records import ContactGraphs, MeshInput, PlacedMesh, Primitives, VoxelGrid
 log = logging.getLogger(__name__)
 
 
-# the parse time of each retry on a next best up axis: a model stood up rightly parses
-# fast, and a model that parses on no axis must not take much longer than one search
-UP_RETRY_PARSE_S = 0.5
+# the parse time (CPU seconds) of each retry on a next best up axis: a model stood up
+# rightly parses fast (a grid bookcase of 30 parts, psb m849, in 0.3 to 0.5 s), and a
+# model that parses on no axis must not take much longer than one search
+UP_RETRY_PARSE_S = 1.0
 
 
 @dataclass(frozen=True)
