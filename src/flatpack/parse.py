@@ -69,7 +69,7 @@ class Budget:
     clock = staticmethod(time.process_time)
 
     @classmethod
-    def within(cls, max_steps: int, seconds: float, steps: int = 0) -> "Budget":
+    def within(cls, max_steps: int, seconds: float, steps: int = 0) -> Budget:
         return cls(max_steps=max_steps, deadline=cls.clock() + seconds, steps=steps)
 
     def seconds_left(self) -> float:
