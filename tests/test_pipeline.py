@@ -484,7 +484,8 @@ def test_a_table_turned_about_its_up_axis_is_squared_by_its_few_upright_faces(ya
     t = np.radians(yaw_deg)
     turn = np.array([[np.cos(t), -np.sin(t), 0], [np.sin(t), np.cos(t), 0], [0, 0, 1]])
     v = np.asarray(mesh.vertices, float) @ turn.T
-    frame = principal_frame(v, np.asarray(mesh.faces))
+    frame, agreed = principal_frame(v, np.asarray(mesh.faces))
+    assert agreed
     assert frame is not None
     squared = v @ frame.T
     ext = squared.max(0) - squared.min(0)
@@ -503,3 +504,46 @@ def test_an_up_axis_tied_with_its_opposite_is_retried_last():
     scores[(0, -1)] = (2.0, "")  # an opposite that scores lower keeps its rank
     ranked = sorted(scores, key=lambda k: -scores[k][0])
     assert _mirrors_last(ranked, scores) == ranked
+
+
+def _round_table(turn_deg: float, legs: bool = True) -> trimesh.Trimesh:
+    parts = [trimesh.creation.cylinder(radius=500, height=20, sections=96,
+                                       transform=trimesh.transformations.translation_matrix(
+                                           [0, 0, 730]))]
+    t = np.radians(turn_deg)
+    for x, y in ([(300, 300), (-300, 300), (300, -300), (-300, -300)] if legs else []):
+        # a leg, and an apron board from it to the next corner
+        for size, at in (([40, 40, 720], [x, y, 360]),
+                         ([20, 560, 80], [x, 0, 680]) if y > 0 else ([560, 20, 80], [0, y, 680])):
+            piece = trimesh.creation.box(
+                extents=size, transform=trimesh.transformations.translation_matrix(at))
+            piece.apply_transform(trimesh.transformations.rotation_matrix(t, [0, 0, 1]))
+            parts.append(piece)
+    if not legs:  # a pedestal
+        parts.append(trimesh.creation.cylinder(radius=60, height=720, sections=48,
+                     transform=trimesh.transformations.translation_matrix([0, 0, 360])))
+    return trimesh.util.concatenate(parts)
+
+
+@pytest.mark.parametrize("turn_deg", [0.0, 10.0, 30.0])
+def test_a_round_top_on_a_square_frame_is_turned_onto_the_frame(turn_deg):
+    # turning to the legs' and aprons' faces leaves the box of the round top as it was, so
+    # the box cannot confirm them; the slabs through the frame decide: pieces whose boxes
+    # are least when the frame stands square on the axes
+    from flatpack.orient import section_turn
+    mesh = _round_table(turn_deg)
+    v, f = np.asarray(mesh.vertices, float), np.asarray(mesh.faces)
+    turn = section_turn(v, f, 2)
+    assert abs(((turn - turn_deg + 45) % 90) - 45) <= 0.5, turn
+    placed = orient(MeshInput(path="t.obj", sha256="", file_format="obj", vertices=v,
+                              faces=f, units="mm"),
+                    OrientOptions(furniture_type="table", up="z", front="-y"))
+    kit = np.asarray(placed.vertices_mm)
+    legs = kit[kit[:, 2] < 300]
+    assert np.ptp(legs[:, 0]) == pytest.approx(640, abs=2)  # square on the axes
+
+
+def test_a_round_pedestal_table_is_not_turned():
+    from flatpack.orient import section_turn
+    mesh = _round_table(0.0, legs=False)
+    assert section_turn(np.asarray(mesh.vertices, float), np.asarray(mesh.faces), 2) == 0.0

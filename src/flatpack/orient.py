@@ -40,6 +40,13 @@ _ALIGN_TOL_DEG = 1.0
 # a second direction is trusted when it and its perpendicular carry this share of the
 # faces square to the first (or 8% of all the area)
 PEAK_SHARE = 0.5
+# the cross-sections that turn a model whose faces give no second direction
+# (section_turn): slabs, surface samples, raster cells a side, and how much the summed
+# boxes must vary with the turn for the model to have a best one
+_SECTION_SLABS = 12
+_SECTION_SAMPLES = 60000
+_SECTION_RES = 96
+_SECTION_SHARP = 1.12
 # The usual up axis of a file format, as a prior of this weight: glTF is +Y by
 # its specification, OFF files of the shape benchmarks are +Y, STL/PLY/3MF come
 # from CAD and printing where +Z is up.  OBJ and DAE have no convention (both
@@ -75,8 +82,9 @@ class OrientOptions:
 
 # ---------------------------------------------------------------- alignment
 
-def principal_frame(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray | None:
-    """Rotation (3x3, rows = new axes in file coordinates) squaring the model, or None.
+def principal_frame(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray | None, bool]:
+    """Rotation (3x3, rows = new axes in file coordinates) squaring the model, or None;
+    and whether the faces square to the first direction agree on the second.
 
     The dominant directions are those carrying the most face area within 4
     degrees; a direction is trusted only when it carries at least 8% of the area.
@@ -88,7 +96,7 @@ def principal_frame(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray | Non
     n, area = n[keep] / area[keep, None], area[keep]
     total = area.sum()
     if total <= 0:
-        return None
+        return None, False
     cos_tol = math.cos(math.radians(4.0))
     order = np.argsort(-area)[:400]
 
@@ -104,10 +112,10 @@ def principal_frame(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray | Non
     best = max(order, key=lambda i: support(n[i]))
     d1 = refine(n[best])
     if support(d1) < 0.08 * total:
-        return None
+        return None, False
     perp = [i for i in order if abs(n[i] @ d1) < math.sin(math.radians(4.0))]
     if not perp:
-        return None
+        return None, False
     best2 = max(perp, key=lambda i: support(n[i]))
     d2 = n[best2] - (n[best2] @ d1) * d1
     d2 = refine(d2 / np.linalg.norm(d2))
@@ -117,14 +125,131 @@ def principal_frame(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray | Non
     # table's top carries most of the area, and its edges and legs are a few per cent
     square_to_d1 = area[np.abs(n @ d1) < math.sin(math.radians(4.0))].sum()
     on_d2 = support(d2) + support(np.cross(d1, d2))
-    if support(d2) < 0.08 * total and on_d2 < PEAK_SHARE * square_to_d1:
+    agreed = on_d2 >= PEAK_SHARE * square_to_d1
+    if support(d2) < 0.08 * total and not agreed:
         # only one trusted direction: square that one, keep the rest near the file axes
         d2 = None
     frame = _frame_near_identity(d1, d2)
     angle = math.degrees(math.acos(np.clip((np.trace(frame) - 1) / 2, -1, 1)))
     if angle < _ALIGN_TOL_DEG:
+        return None, agreed
+    return frame, agreed
+
+
+def _section_boxes(pts: np.ndarray, axis: int, deg: float) -> float:
+    """The summed area of the boxes round each piece of each slab across ``axis`` (in
+    raster cells), with the model turned by ``deg`` about ``axis``."""
+    u, w = (axis + 1) % 3, (axis + 2) % 3
+    t = math.radians(deg)
+    c, s = math.cos(t), math.sin(t)
+    pu = pts[:, u] * c + pts[:, w] * s
+    pw = -pts[:, u] * s + pts[:, w] * c
+    res = _SECTION_RES
+    cell = 1.5 * max(np.ptp(pts[:, u]), np.ptp(pts[:, w])) / res
+    iu = np.clip(((pu - pu.mean()) / cell + res / 2).astype(int), 0, res - 1)
+    iw = np.clip(((pw - pw.mean()) / cell + res / 2).astype(int), 0, res - 1)
+    h = pts[:, axis]
+    edges = np.linspace(h.min(), h.max(), _SECTION_SLABS + 1)
+    slab = np.clip(np.searchsorted(edges, h, side="right") - 1, 0, _SECTION_SLABS - 1)
+    total = 0
+    for k in range(_SECTION_SLABS):
+        sel = slab == k
+        grid = np.zeros((res, res), bool)
+        grid[iu[sel], iw[sel]] = True
+        grid |= ndimage.binary_closing(grid)
+        lab, _ = ndimage.label(grid, structure=np.ones((3, 3)))
+        total += sum((a.stop - a.start) * (b.stop - b.start) for a, b in ndimage.find_objects(lab))
+    return float(total)
+
+
+def section_turn(vertices: np.ndarray, faces: np.ndarray, axis: int) -> float:
+    """Degrees to turn a model about ``axis`` so the pieces of its cross-sections sit
+    square on the other two axes; 0.0 when it stands best as it is or shows no clear best.
+
+    For a model whose faces give no second direction: round legs under a round top, a
+    pedestal's feet, stretchers.  The model is cut into slabs across ``axis``; each piece
+    of each slab gets its bounding rectangle.  The turn that makes their summed area
+    least is taken when the sum varies with the turn by ``_SECTION_SHARP`` or more (legs
+    and feet on a square; not bent or splayed legs, nor a pedestal) and the turn shrinks
+    it by 3% or more."""
+    from .fidelity import sample_triangles
+
+    pts = sample_triangles(vertices[faces], _SECTION_SAMPLES, seed=0)
+    if len(pts) < 100:
+        return 0.0
+    coarse = {d: _section_boxes(pts, axis, d) for d in range(0, 90, 5)}
+    if min(coarse.values()) <= 0 or max(coarse.values()) < _SECTION_SHARP * min(coarse.values()):
+        return 0.0
+    best = min(coarse, key=coarse.get)
+    if coarse[best] > 0.97 * coarse[0]:
+        return 0.0
+    # the sum grows as |turn - best| near its least, and the raster makes it flat at
+    # the bottom: the V that fits the samples round it puts the turn to a degree
+    degs = np.arange(best - 6, best + 7, 1.0)
+    vals = np.array([_section_boxes(pts, axis, d % 90) for d in degs])
+    best = _v_fit(degs, vals)
+    best = _face_direction_near(vertices, faces, axis, best) or best
+    turn = ((best + 45.0) % 90.0) - 45.0
+    return float(turn) if abs(turn) >= _ALIGN_TOL_DEG else 0.0
+
+
+def _v_fit(x: np.ndarray, y: np.ndarray) -> float:
+    """The x0 of the best least-squares fit y = a + b |x - x0|, to a quarter unit."""
+    best, best_err = float(x[np.argmin(y)]), math.inf
+    for x0 in np.arange(x[0] + 1, x[-1] - 1 + 1e-9, 0.25):
+        design = np.column_stack([np.ones_like(x), np.abs(x - x0)])
+        coef, *_ = np.linalg.lstsq(design, y, rcond=None)
+        err = float(((design @ coef - y) ** 2).sum())
+        if err < best_err and coef[1] > 0:
+            best, best_err = float(x0), err
+    return best
+
+
+def _face_direction_near(vertices, faces, axis, deg, within=6.0) -> float | None:
+    """The direction (degrees, as ``_section_boxes`` turns) of the faces square to
+    ``axis`` nearest ``deg``, when a tenth of them lie within half a degree of it."""
+    tri = vertices[faces]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = np.linalg.norm(n, axis=1)
+    ok = area > 0
+    n, area = n[ok] / area[ok, None], area[ok]
+    u, w = (axis + 1) % 3, (axis + 2) % 3
+    square = np.abs(n[:, axis]) < math.sin(math.radians(4.0))
+    if not area[square].sum() > 0:
         return None
-    return frame
+    az = np.degrees(np.arctan2(n[square, w], n[square, u])) % 90.0
+    a = area[square]
+    best, best_share = None, 0.1
+    for d in np.arange(deg - within, deg + within + 1e-9, 0.25):
+        off = np.abs(((az - d + 45.0) % 90.0) - 45.0)
+        share = float(a[off <= 0.5].sum() / a.sum())
+        if share > best_share:
+            best, best_share = float(d), share
+    if best is None:
+        return None
+    sel = np.abs(((az - best + 45.0) % 90.0) - 45.0) <= 0.5
+    return best + float(np.average(((az[sel] - best + 45.0) % 90.0) - 45.0, weights=a[sel]))
+
+
+def _turn_about(axis: int, deg: float) -> np.ndarray:
+    """Rotation (rows = new axes) turning points by ``deg`` about ``axis`` the way
+    ``_section_boxes`` does."""
+    u, w = (axis + 1) % 3, (axis + 2) % 3
+    t = math.radians(deg)
+    r = np.eye(3)
+    r[u, u], r[u, w], r[w, u], r[w, w] = math.cos(t), math.sin(t), -math.sin(t), math.cos(t)
+    return r
+
+
+def _main_axis(vertices: np.ndarray, faces: np.ndarray) -> int:
+    """The axis the most face area is square to."""
+    tri = vertices[faces]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = np.linalg.norm(n, axis=1)
+    ok = area > 0
+    n, area = n[ok] / area[ok, None], area[ok]
+    along = np.abs(n) >= math.cos(math.radians(4.0))
+    return int(np.argmax((along * area[:, None]).sum(0)))
 
 
 def _frame_near_identity(d1, d2):
@@ -364,7 +489,7 @@ def orient(mesh: MeshInput, options: OrientOptions = OrientOptions()) -> PlacedM
     faces = mesh.faces
     notes: list[str] = []
     # 1. alignment
-    frame = principal_frame(verts, faces) if options.align else None
+    frame, agreed = principal_frame(verts, faces) if options.align else (None, False)
     align_deg = 0.0
     if frame is not None:
         # square the model only when that tightens its box: a model on the axes with
@@ -374,7 +499,7 @@ def orient(mesh: MeshInput, options: OrientOptions = OrientOptions()) -> PlacedM
         rot = used0 @ frame.T
         vol1 = float(np.prod(rot.max(0) - rot.min(0)))
         if vol1 > 0.98 * vol0:
-            frame = None
+            frame, agreed = None, False  # the faces' turn is not taken: not settled
     if frame is not None:
         align_deg = math.degrees(math.acos(np.clip((np.trace(frame) - 1) / 2, -1, 1)))
         verts_a = verts @ frame.T
@@ -382,6 +507,16 @@ def orient(mesh: MeshInput, options: OrientOptions = OrientOptions()) -> PlacedM
     else:
         frame = np.eye(3)
         verts_a = verts
+    if options.align and not agreed:
+        # the faces left the turn about the main axis open: the cross-sections decide
+        axis = _main_axis(verts_a, faces)
+        turn = section_turn(verts_a, faces, axis)
+        if turn:
+            frame = _turn_about(axis, turn) @ frame
+            verts_a = verts @ frame.T
+            align_deg = math.degrees(math.acos(np.clip((np.trace(frame) - 1) / 2, -1, 1)))
+            notes.append(f"model turned {turn:.0f} deg about its {'xyz'[axis]} axis, where "
+                         "its cross-sections are boxiest")
     used = verts_a[np.unique(faces)]
     extents = used.max(0) - used.min(0)
 
