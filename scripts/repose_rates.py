@@ -1,13 +1,16 @@
-"""Orientation robustness: each shared model re-posed and parsed again.
+"""Robustness to the file: each shared model re-posed, re-scaled or unwelded, parsed again.
 
-    .venv/bin/python scripts/repose_rates.py [-j N] [NAME ...]
+    .venv/bin/python scripts/repose_rates.py [-j N] [--variants V,...] [NAME ...]
 
 Each model of ../shared/data/meshes/MANIFEST.tsv is analysed as given, then its kit-frame
 mesh is saved as an OBJ file (a format without an up convention, so no prior helps) in
 seven poses: as it stands, stood on file y, on -x, upside down on -z, and turned 10, 30
-and 45 degrees about up.  Each is parsed with the manifest's type.  Per model it prints
-one JSON line (parsed, part count, the up axis found); then, per pose, how many models
-parse and how many of them with the same part count as the model as given.
+and 45 degrees about up; and as it stands in metres, centimetres and inches, with the
+scale left to the tool; and as a triangle soup (no vertex shared, every other face wound
+the wrong way).  Each is parsed with the manifest's type.  Per model it prints
+one JSON line (parsed, part count, the up axis found or, for a unit, the size found over
+the size as given); then, per pose, how many models parse and how many of them with the
+same part count as the model as given.
 """
 
 from __future__ import annotations
@@ -43,18 +46,32 @@ POSES = {
     "yaw30": _yaw(30.0),
     "yaw45": _yaw(45.0),
 }
+# the model as given, saved in another unit (the file says none): the scale is inferred
+SCALES = {"metres": 1000.0, "cm": 10.0, "inches": 25.4}
+VARIANTS = [*POSES, "soup", *SCALES]
+
+
+def _variant(name: str, v: np.ndarray, f: np.ndarray):
+    """(vertices, faces, units option) of a variant of the kit-frame mesh (v, f)."""
+    if name in POSES:
+        return v @ POSES[name].T, f, "mm"
+    if name == "soup":  # no vertex shared, every other face wound the wrong way round
+        soup = np.arange(3 * len(f)).reshape(-1, 3)
+        soup[1::2] = soup[1::2, ::-1]
+        return v[f].reshape(-1, 3), soup, "mm"
+    return v / SCALES[name], f, "auto"
 
 
 def _outcome(a) -> list:
     return [bool(a.parse.ok), len(a.parse.roles) if a.parse.ok else 0]
 
 
-def run(job: tuple[str, str]) -> dict:
+def run(job: tuple[str, str, tuple]) -> dict:
     import trimesh
 
     from flatpack.pipeline import AnalysisOptions, analyse
 
-    name, ftype = job
+    name, ftype, variants = job
     out: dict = {"name": name}
     try:
         a = analyse(MESHES / name, AnalysisOptions(furniture_type=ftype))
@@ -64,15 +81,20 @@ def run(job: tuple[str, str]) -> dict:
     out["given"] = _outcome(a)
     v = np.asarray(a.placed.vertices_mm)
     f = np.asarray(a.mesh.faces)
-    for pose, rot in POSES.items():
+    size = float(np.max(a.placed.extents_mm))
+    for var in variants:
+        vv, ff, units = _variant(var, v, f)
         with tempfile.TemporaryDirectory() as d:
             path = os.path.join(d, "model.obj")
-            trimesh.Trimesh(v @ rot.T, f, process=False).export(path)
+            trimesh.Trimesh(vv, ff, process=False).export(path)
             try:
-                b = analyse(path, AnalysisOptions(furniture_type=ftype, units="mm"))
-                out[pose] = _outcome(b) + [b.placed.up]
+                b = analyse(path, AnalysisOptions(furniture_type=ftype, units=units))
             except Exception as exc:
-                out[pose] = [False, 0, f"error: {exc}"[:80]]
+                out[var] = [False, 0, f"error: {exc}"[:80]]
+                continue
+        found = (round(float(np.max(b.placed.extents_mm)) / size, 3) if var in SCALES
+                 else b.placed.up)
+        out[var] = _outcome(b) + [found]
     return out
 
 
@@ -80,10 +102,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("names", nargs="*", help="only models whose file name contains one of these")
     ap.add_argument("-j", "--jobs", type=int, default=2)
+    ap.add_argument("--variants", default=",".join(VARIANTS),
+                    help=f"comma-separated, of {', '.join(VARIANTS)}")
     args = ap.parse_args()
     with open(MESHES / "MANIFEST.tsv") as fh:
         rows = list(csv.DictReader(fh, delimiter="\t"))
-    jobs = [(r["file"], r["type"]) for r in rows
+    variants = tuple(args.variants.split(","))
+    jobs = [(r["file"], r["type"], variants) for r in rows
             if not args.names or any(n in r["file"] for n in args.names)]
     results = []
     with ProcessPoolExecutor(args.jobs) as ex:
@@ -92,10 +117,14 @@ def main() -> None:
             results.append(o)
     given_ok = [o for o in results if o.get("given", [False])[0]]
     print(f"{len(given_ok)} of {len(results)} models parse as given")
-    for pose in POSES:
+    for pose in variants:
         ok = sum(1 for o in results if o.get(pose, [False])[0])
         same = sum(1 for o in given_ok if o[pose][0] and o[pose][1] == o["given"][1])
         print(f"{pose:>6}: {ok:>3} parse, {same:>3} with the part count as given")
+    for unit in (u for u in variants if u in SCALES):
+        near = sum(1 for o in results if unit in o and len(o[unit]) > 2
+                   and isinstance(o[unit][2], float) and abs(o[unit][2] - 1.0) <= 0.1)
+        print(f"{unit:>6}: {near:>3} of {len(results)} sized within 10% of the size as given")
 
 
 if __name__ == "__main__":
