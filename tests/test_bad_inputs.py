@@ -776,3 +776,23 @@ def test_parser_stops_at_its_time_limit():
     r = parse(A, "cabinet", grammars=[g], time_limit_s=0.3)
     assert time.perf_counter() - t0 < 5
     assert not r.ok and "search limit reached" in r.reason, r.reason
+
+
+def test_faces_wound_at_random_are_turned_to_match_their_neighbours():
+    # a closed box as a triangle soup, every other face wound backwards: welded, the
+    # faces agree across every edge and all look outwards
+    from flatpack.mesh_io import consistent_winding
+    v, f = box(np.zeros(3), np.array([3.0, 2.0, 1.0]))
+    soup_v = np.asarray(v, float)[np.asarray(f)].reshape(-1, 3)
+    soup_f = np.arange(len(soup_v)).reshape(-1, 3)
+    soup_f[1::2] = soup_f[1::2, ::-1]
+    fixed = consistent_winding(soup_v, soup_f)
+    tri = soup_v[fixed]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    outward = tri.mean(axis=1) - np.array([1.5, 1.0, 0.5])
+    assert (np.einsum("ij,ij->i", normal, outward) > 0).all()
+    # already consistent, even inside out as a whole: the same array comes back (the
+    # lexer reads a part wound inside out as it is)
+    assert consistent_winding(soup_v, fixed) is fixed
+    inverted = fixed[:, ::-1]
+    assert consistent_winding(soup_v, inverted) is inverted

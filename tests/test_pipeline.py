@@ -547,3 +547,18 @@ def test_a_round_pedestal_table_is_not_turned():
     from flatpack.orient import section_turn
     mesh = _round_table(0.0, legs=False)
     assert section_turn(np.asarray(mesh.vertices, float), np.asarray(mesh.faces), 2) == 0.0
+
+
+def test_a_bookcase_saved_as_a_triangle_soup_wound_at_random_parses_as_saved_whole(tmp_path):
+    # no shared vertex, every other face backwards: the lexer reads which way faces look
+    whole = analyse(EXAMPLES / "billy.obj", AnalysisOptions(furniture_type="cabinet"))
+    v = np.asarray(whole.mesh.vertices, float)
+    f = np.asarray(whole.mesh.faces)
+    soup = np.arange(3 * len(f)).reshape(-1, 3)
+    soup[1::2] = soup[1::2, ::-1]
+    path = tmp_path / "soup.obj"
+    trimesh.Trimesh(v[f].reshape(-1, 3), soup, process=False).export(path)
+    a = analyse(path, AnalysisOptions(furniture_type="cabinet", units=whole.mesh.units
+                                      if whole.mesh.units != "none" else "mm"))
+    assert whole.parse.ok and a.parse.ok, a.parse.reason
+    assert sorted(a.parse.roles.values()) == sorted(whole.parse.roles.values())

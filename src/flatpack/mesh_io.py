@@ -3,6 +3,8 @@
 Pure I/O: no guessing of scale or orientation here (that is ``orient``).
 Scenes are flattened in world coordinates; every geometry node (or OBJ group)
 becomes a face group, which the analysis ignores unless ``--use-groups``.
+One repair: faces wound against their neighbours are turned round
+(``consistent_winding``); the lexer reads which way a face looks.
 """
 
 from __future__ import annotations
@@ -119,6 +121,7 @@ def load_mesh(path: str | os.PathLike, *, max_faces: int = LIMITS.max_faces) -> 
             f"{p}: degenerate: the model is flat (extent {ext.min():.3g} against {big:.3g}); "
             "a piece of furniture needs three dimensions"
         )
+    faces = consistent_winding(vertices, faces)
     units = _units_of(scene)
     log.debug("loaded %s: %d vertices, %d faces, %d groups, units %s",
               p, len(vertices), len(faces), len(names), units)
@@ -127,6 +130,83 @@ def load_mesh(path: str | os.PathLike, *, max_faces: int = LIMITS.max_faces) -> 
         vertices=frozen_array(vertices), faces=frozen_array(faces),
         units=units, group_ids=frozen_array(group_ids), group_names=tuple(names),
     )
+
+
+def consistent_winding(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """``faces`` with each triangle wound as its neighbours are, and each closed piece
+    wound outwards; the same array when nothing needs turning round.
+
+    Downloaded meshes are often wound at random, face by face (exports of two-sided
+    surfaces), or carry no shared vertex at all.  Vertices at one point are welded
+    (within a millionth of the model's size) to find the neighbours across each edge
+    two faces share; the turns that make every such pair run the edge opposite ways
+    are spread over each connected piece.  A closed piece is then wound so that its
+    volume is positive; an open one keeps the facing of most of its original area.
+    A mesh with no pair at odds comes back as it is, even inside out as a whole
+    (``lex.refine_box`` reads a part wound inside out)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order, connected_components
+
+    f = np.asarray(faces)
+    big = float(np.ptp(vertices, axis=0).max())
+    key = np.round(np.asarray(vertices) / (1e-6 * big)).astype(np.int64)
+    _, weld = np.unique(key, axis=0, return_inverse=True)
+    wf = weld.reshape(-1)[f]
+    n = len(f)
+    edges = np.concatenate([wf[:, [0, 1]], wf[:, [1, 2]], wf[:, [2, 0]]])
+    face_of = np.tile(np.arange(n), 3)
+    ok = edges[:, 0] != edges[:, 1]
+    edges, face_of = edges[ok], face_of[ok]
+    forward = edges[:, 0] < edges[:, 1]
+    _, edge_id, uses = np.unique(np.sort(edges, axis=1), axis=0, return_inverse=True,
+                                 return_counts=True)
+    edge_id = edge_id.reshape(-1)
+    shared = uses[edge_id] == 2
+    order = np.argsort(edge_id[shared], kind="stable")
+    pairs = face_of[shared][order].reshape(-1, 2)
+    same_way = forward[shared][order].reshape(-1, 2)
+    flip_pair = same_way[:, 0] == same_way[:, 1]  # both faces run the edge one way
+    if not flip_pair.any():
+        return faces
+    pairs, first = np.unique(np.sort(pairs, axis=1), axis=0, return_index=True)
+    flip_pair = flip_pair[first]
+    pair_key = pairs[:, 0].astype(np.int64) * n + pairs[:, 1]  # sorted, as pairs are
+    # parity + 1 on each face-to-face link, so that a link needing no turn is kept
+    link = coo_matrix((np.concatenate([flip_pair, flip_pair]).astype(np.int8) + 1,
+                       (np.concatenate([pairs[:, 0], pairs[:, 1]]),
+                        np.concatenate([pairs[:, 1], pairs[:, 0]]))), shape=(n, n)).tocsr()
+    pieces, piece_of = connected_components(link, directed=False)
+    turn = np.zeros(n, dtype=bool)
+    seen = np.zeros(n, dtype=bool)
+    for root in range(n):
+        if seen[root]:
+            continue
+        visit, pred = breadth_first_order(link, root, directed=False)
+        seen[visit] = True
+        rest = visit[1:]
+        parent = pred[rest]
+        at = np.searchsorted(pair_key, np.minimum(rest, parent) * n + np.maximum(rest, parent))
+        parity = flip_pair[at]
+        for face, up, par in zip(rest.tolist(), parent.tolist(), parity.tolist()):
+            turn[face] = turn[up] ^ par
+    tri = np.asarray(vertices)[f]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = np.linalg.norm(cross, axis=1)
+    volume = np.einsum("ij,ij->i", tri[:, 0], cross) * np.where(turn, -1.0, 1.0)
+    open_face = np.zeros(n, dtype=bool)
+    open_face[face_of[uses[edge_id] == 1]] = True
+    is_open = np.bincount(piece_of, weights=open_face, minlength=pieces) > 0
+    piece_volume = np.bincount(piece_of, weights=volume, minlength=pieces)
+    turned_area = np.bincount(piece_of, weights=area * turn, minlength=pieces)
+    piece_area = np.bincount(piece_of, weights=area, minlength=pieces)
+    undo = np.where(is_open, turned_area > 0.5 * piece_area, piece_volume < 0)
+    turn ^= undo[piece_of]
+    if not turn.any():
+        return faces
+    out = f.copy()
+    out[turn] = out[turn][:, ::-1]
+    log.debug("turned %d of %d faces round to match their neighbours", int(turn.sum()), n)
+    return out
 
 
 def _units_of(scene) -> str:

@@ -1505,7 +1505,7 @@ def rank_results(candidates) -> ParseResult:
 
 
 def parse(analysis, furniture_type: str = "auto", grammars: list[Grammar] | None = None,
-          max_steps: int = LIMITS.max_parse_steps, time_limit_s: float = 4.0) -> ParseResult:
+          max_steps: int = LIMITS.max_parse_steps, time_limit_s: float = 3.5) -> ParseResult:
     """Parse every primitive graph with every candidate grammar; the first that reaches S.
 
     With ``--type auto`` every grammar is tried; when several parse, the tie is
