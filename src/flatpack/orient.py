@@ -42,11 +42,13 @@ _ALIGN_TOL_DEG = 1.0
 PEAK_SHARE = 0.5
 # the cross-sections that turn a model whose faces give no second direction
 # (section_turn): slabs, surface samples, raster cells a side, and how much the summed
-# boxes must vary with the turn for the model to have a best one
+# boxes must vary with the turn for the model to have a best one (a turn away from the
+# file's axes needs strong evidence: square frames vary 22-32%, psb m932's curved cross
+# base 15%, and its least sum puts its feet on the diagonals)
 _SECTION_SLABS = 12
 _SECTION_SAMPLES = 60000
 _SECTION_RES = 96
-_SECTION_SHARP = 1.12
+_SECTION_SHARP = 1.2
 # The usual up axis of a file format, as a prior of this weight: glTF is +Y by
 # its specification, OFF files of the shape benchmarks are +Y, STL/PLY/3MF come
 # from CAD and printing where +Z is up.  OBJ and DAE have no convention (both
