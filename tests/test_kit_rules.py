@@ -272,3 +272,36 @@ def test_a_piece_stuck_on_a_front_is_screwed_to_it_and_a_shelf_is_not():
     assert recipe_for("trim", "drawer")[0] == ["screw-3.5x16"]
     assert recipe_for("shelf", "door")[0] == []
     assert recipe_for("shelf", "post")[0] == ["screw-4x40"]
+
+
+def test_a_door_with_its_handle_in_the_middle_is_hinged_on_a_wall_it_touches(tmp_path):
+    # a TV bench: two outer cells with a door each, the open cell between them; the handles
+    # sit in the middle of the doors, so they say nothing of the hinge side, and the right
+    # door touches the right side only (its left edge clears the divider)
+    import trimesh
+
+    from flatpack.kit import build_kit
+    from flatpack.pipeline import AnalysisOptions
+    W, D, H, T, legs = 1500.0, 400.0, 450.0, 18.0, 100.0
+    y0, yk = -D / 2, D / 2 - 3
+    xi = W / 2 - T
+    boxes = [((-W / 2, y0, legs), (-xi, yk, legs + H)), ((xi, y0, legs), (W / 2, yk, legs + H)),
+             ((-xi, y0, legs), (xi, yk, legs + T)), ((-W / 2, y0, legs + H), (W / 2, D / 2, legs + H + T)),
+             ((-W / 2, yk, legs), (W / 2, D / 2, legs + H))]
+    boxes += [((x - 9, y0, legs + T), (x + 9, yk, legs + H)) for x in (-250, 250)]
+    for a, b in ((-W / 2 + 1.5, -260.5), (260.5, W / 2 - 1.5)):
+        boxes.append(((a, y0 - T, legs), (b, y0, legs + H + T)))
+        mid = (a + b) / 2
+        boxes.append(((mid - 50, y0 - T - 25, 400), (mid + 50, y0 - T, 412)))
+    boxes += [((x, y, 0), (x + 40, y + 40, legs)) for x in (-W / 2, W / 2 - 40)
+              for y in (y0, D / 2 - 40)]
+    mesh = trimesh.util.concatenate([trimesh.creation.box(bounds=np.array(b, float)) for b in boxes])
+    path = tmp_path / "tv-bench.obj"
+    mesh.export(path)
+    _, kit = build_kit(str(path), AnalysisOptions(furniture_type="cabinet", units="mm"),
+                       load_config(None), nest_parts=False)
+    doors = [p.id for p in kit.parts if p.role == "fdoor"]
+    assert len(doors) == 2
+    for d in doors:
+        assert any(c.type.startswith("hinge") and d in c.parts for c in kit.connectors), d
+    assert check(kit)["ok"]

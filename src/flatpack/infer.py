@@ -300,8 +300,8 @@ def classify_fronts(drafts: list[Draft], diags: list) -> None:
         if d.hinge in ("left", "right"):
             continue
         mine = [hd for hd in handles if _touch(hd, d, 2.0)]
-        if mine:
-            rel = (mine[0].centre[0] - d.lo[0]) / max(float(d.size[0]), 1e-6)
+        rel = ((mine[0].centre[0] - d.lo[0]) / max(float(d.size[0]), 1e-6)) if mine else 0.5
+        if abs(rel - 0.5) > 0.1:  # a handle in the middle says nothing of the side
             d.hinge = "right" if rel < 0.5 else "left"
             d.evidence.append(f"hinged {d.hinge}: opposite its handle")
             continue
