@@ -84,6 +84,15 @@ class OrientOptions:
 
 # ---------------------------------------------------------------- alignment
 
+def unit_normals(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit normals and areas (x2) of the faces, slivers (under 1e-9 of the largest) left out."""
+    tri = vertices[faces]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = np.linalg.norm(n, axis=1)
+    keep = area > area.max(initial=0.0) * 1e-9
+    return n[keep] / area[keep, None], area[keep]
+
+
 def principal_frame(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray | None, bool]:
     """Rotation (3x3, rows = new axes in file coordinates) squaring the model, or None;
     and whether the faces square to the first direction agree on the second.
@@ -91,11 +100,7 @@ def principal_frame(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray
     The dominant directions are those carrying the most face area within 4
     degrees; a direction is trusted only when it carries at least 8% of the area.
     """
-    tri = vertices[faces]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    area = np.linalg.norm(n, axis=1)
-    keep = area > area.max() * 1e-9
-    n, area = n[keep] / area[keep, None], area[keep]
+    n, area = unit_normals(vertices, faces)
     total = area.sum()
     if total <= 0:
         return None, False
@@ -138,9 +143,10 @@ def principal_frame(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray
     return frame, agreed
 
 
-def _section_boxes(pts: np.ndarray, axis: int, deg: float) -> float:
+def _section_boxes(pts: np.ndarray, axis: int, deg: float, slab: np.ndarray) -> float:
     """The summed area of the boxes round each piece of each slab across ``axis`` (in
-    raster cells), with the model turned by ``deg`` about ``axis``."""
+    raster cells), with the model turned by ``deg`` about ``axis``; ``slab``: the slab
+    of each point."""
     u, w = (axis + 1) % 3, (axis + 2) % 3
     t = math.radians(deg)
     c, s = math.cos(t), math.sin(t)
@@ -150,18 +156,16 @@ def _section_boxes(pts: np.ndarray, axis: int, deg: float) -> float:
     cell = 1.5 * max(np.ptp(pts[:, u]), np.ptp(pts[:, w])) / res
     iu = np.clip(((pu - pu.mean()) / cell + res / 2).astype(int), 0, res - 1)
     iw = np.clip(((pw - pw.mean()) / cell + res / 2).astype(int), 0, res - 1)
-    h = pts[:, axis]
-    edges = np.linspace(h.min(), h.max(), _SECTION_SLABS + 1)
-    slab = np.clip(np.searchsorted(edges, h, side="right") - 1, 0, _SECTION_SLABS - 1)
-    total = 0
-    for k in range(_SECTION_SLABS):
-        sel = slab == k
-        grid = np.zeros((res, res), bool)
-        grid[iu[sel], iw[sel]] = True
-        grid |= ndimage.binary_closing(grid)
-        lab, _ = ndimage.label(grid, structure=np.ones((3, 3)))
-        total += sum((a.stop - a.start) * (b.stop - b.start) for a, b in ndimage.find_objects(lab))
-    return float(total)
+    # all slabs at once, as planes of one stack that nothing joins across
+    grid = np.zeros((_SECTION_SLABS, res, res), bool)
+    grid[slab, iu, iw] = True
+    in_plane = np.zeros((3, 3, 3), bool)
+    in_plane[1] = ndimage.generate_binary_structure(2, 1)
+    grid |= ndimage.binary_closing(grid, structure=in_plane)
+    in_plane[1] = True
+    lab, _ = ndimage.label(grid, structure=in_plane)
+    return float(sum((a.stop - a.start) * (b.stop - b.start)
+                     for _, a, b in ndimage.find_objects(lab)))
 
 
 def section_turn(vertices: np.ndarray, faces: np.ndarray, axis: int) -> float:
@@ -179,7 +183,10 @@ def section_turn(vertices: np.ndarray, faces: np.ndarray, axis: int) -> float:
     pts = sample_triangles(vertices[faces], _SECTION_SAMPLES, seed=0)
     if len(pts) < 100:
         return 0.0
-    coarse = {d: _section_boxes(pts, axis, d) for d in range(0, 90, 5)}
+    h = pts[:, axis]
+    edges = np.linspace(h.min(), h.max(), _SECTION_SLABS + 1)
+    slab = np.clip(np.searchsorted(edges, h, side="right") - 1, 0, _SECTION_SLABS - 1)
+    coarse = {d: _section_boxes(pts, axis, d, slab) for d in range(0, 90, 5)}
     if min(coarse.values()) <= 0 or max(coarse.values()) < _SECTION_SHARP * min(coarse.values()):
         return 0.0
     best = min(coarse, key=coarse.get)
@@ -188,7 +195,7 @@ def section_turn(vertices: np.ndarray, faces: np.ndarray, axis: int) -> float:
     # the sum grows as |turn - best| near its least, and the raster makes it flat at
     # the bottom: the V that fits the samples round it puts the turn to a degree
     degs = np.arange(best - 6, best + 7, 1.0)
-    vals = np.array([_section_boxes(pts, axis, d % 90) for d in degs])
+    vals = np.array([_section_boxes(pts, axis, d % 90, slab) for d in degs])
     best = _v_fit(degs, vals)
     best = _face_direction_near(vertices, faces, axis, best) or best
     turn = ((best + 45.0) % 90.0) - 45.0
@@ -210,11 +217,7 @@ def _v_fit(x: np.ndarray, y: np.ndarray) -> float:
 def _face_direction_near(vertices, faces, axis, deg, within=6.0) -> float | None:
     """The direction (degrees, as ``_section_boxes`` turns) of the faces square to
     ``axis`` nearest ``deg``, when a tenth of them lie within half a degree of it."""
-    tri = vertices[faces]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    area = np.linalg.norm(n, axis=1)
-    ok = area > 0
-    n, area = n[ok] / area[ok, None], area[ok]
+    n, area = unit_normals(vertices, faces)
     u, w = (axis + 1) % 3, (axis + 2) % 3
     square = np.abs(n[:, axis]) < math.sin(math.radians(4.0))
     if not area[square].sum() > 0:
@@ -245,11 +248,7 @@ def _turn_about(axis: int, deg: float) -> np.ndarray:
 
 def _main_axis(vertices: np.ndarray, faces: np.ndarray) -> int:
     """The axis the most face area is square to."""
-    tri = vertices[faces]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    area = np.linalg.norm(n, axis=1)
-    ok = area > 0
-    n, area = n[ok] / area[ok, None], area[ok]
+    n, area = unit_normals(vertices, faces)
     along = np.abs(n) >= math.cos(math.radians(4.0))
     return int(np.argmax((along * area[:, None]).sum(0)))
 
