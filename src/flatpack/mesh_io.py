@@ -171,18 +171,14 @@ def consistent_winding(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     pairs, first = np.unique(np.sort(pairs, axis=1), axis=0, return_index=True)
     flip_pair = flip_pair[first]
     pair_key = pairs[:, 0].astype(np.int64) * n + pairs[:, 1]  # sorted, as pairs are
-    # parity + 1 on each face-to-face link, so that a link needing no turn is kept
-    link = coo_matrix((np.concatenate([flip_pair, flip_pair]).astype(np.int8) + 1,
-                       (np.concatenate([pairs[:, 0], pairs[:, 1]]),
-                        np.concatenate([pairs[:, 1], pairs[:, 0]]))), shape=(n, n)).tocsr()
+    link = coo_matrix((np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])),
+                      shape=(n, n)).tocsr()
     pieces, piece_of = connected_components(link, directed=False)
     turn = np.zeros(n, dtype=bool)
-    seen = np.zeros(n, dtype=bool)
-    for root in range(n):
-        if seen[root]:
-            continue
+    # one walk from the first face of each piece; a face turns as its parent did, and
+    # once more where the two run their shared edge the same way
+    for root in np.unique(piece_of, return_index=True)[1]:
         visit, pred = breadth_first_order(link, root, directed=False)
-        seen[visit] = True
         rest = visit[1:]
         parent = pred[rest]
         at = np.searchsorted(pair_key, np.minimum(rest, parent) * n + np.maximum(rest, parent))
