@@ -137,7 +137,7 @@ def principal_frame(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray
         # only one trusted direction: square that one, keep the rest near the file axes
         d2 = None
     frame = _frame_near_identity(d1, d2)
-    angle = math.degrees(math.acos(np.clip((np.trace(frame) - 1) / 2, -1, 1)))
+    angle = _turned_deg(frame)
     if angle < _ALIGN_TOL_DEG:
         return None, agreed
     return frame, agreed
@@ -251,6 +251,11 @@ def _main_axis(vertices: np.ndarray, faces: np.ndarray) -> int:
     n, area = unit_normals(vertices, faces)
     along = np.abs(n) >= math.cos(math.radians(4.0))
     return int(np.argmax((along * area[:, None]).sum(0)))
+
+
+def _turned_deg(frame: np.ndarray) -> float:
+    """How far a rotation (3x3) turns, in degrees."""
+    return math.degrees(math.acos(np.clip((np.trace(frame) - 1) / 2, -1, 1)))
 
 
 def _frame_near_identity(d1, d2):
@@ -502,7 +507,7 @@ def orient(mesh: MeshInput, options: OrientOptions = OrientOptions()) -> PlacedM
         if vol1 > 0.98 * vol0:
             frame, agreed = None, False  # the faces' turn is not taken: not settled
     if frame is not None:
-        align_deg = math.degrees(math.acos(np.clip((np.trace(frame) - 1) / 2, -1, 1)))
+        align_deg = _turned_deg(frame)
         verts_a = verts @ frame.T
         notes.append(f"model squared to its main face directions (rotated {align_deg:.1f} deg)")
     else:
@@ -515,7 +520,7 @@ def orient(mesh: MeshInput, options: OrientOptions = OrientOptions()) -> PlacedM
         if turn:
             frame = _turn_about(axis, turn) @ frame
             verts_a = verts @ frame.T
-            align_deg = math.degrees(math.acos(np.clip((np.trace(frame) - 1) / 2, -1, 1)))
+            align_deg = _turned_deg(frame)
             notes.append(f"model turned {turn:.0f} deg about its {'xyz'[axis]} axis, where "
                          "its cross-sections are boxiest")
     used = verts_a[np.unique(faces)]
