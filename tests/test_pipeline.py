@@ -562,3 +562,51 @@ def test_a_bookcase_saved_as_a_triangle_soup_wound_at_random_parses_as_saved_who
                                       if whole.mesh.units != "none" else "mm"))
     assert whole.parse.ok and a.parse.ok, a.parse.reason
     assert sorted(a.parse.roles.values()) == sorted(whole.parse.roles.values())
+
+
+def _splayed_leg(top, foot, side: float = 40.0) -> trimesh.Trimesh:
+    """A square stick from the point ``top`` down to ``foot``, its section level."""
+    top, foot = np.asarray(top, float), np.asarray(foot, float)
+    h = top[2] - foot[2]
+    leg = trimesh.creation.box(extents=(side, side, h))
+    leg.apply_translation((0, 0, h / 2))  # z from 0 (foot) to h (top)
+    shear = np.eye(4)
+    shear[:2, 2] = (top[:2] - foot[:2]) / h  # x, y move with z: a slanted prism
+    leg.apply_transform(shear)
+    leg.apply_translation(foot)
+    return leg
+
+
+@pytest.mark.parametrize("splay", [0.0, 120.0])
+def test_a_splayed_leg_is_described_by_segments_that_follow_it(splay):
+    from flatpack.fidelity import primitive_coverage
+    from flatpack.lex import lex
+    W, D, H, T = 900.0, 600.0, 450.0, 25.0
+    parts = [trimesh.creation.box(bounds=np.array([(-W / 2, -D / 2, H - T), (W / 2, D / 2, H)]))]
+    for sx in (-1, 1):
+        for sy in (-1, 1):
+            top = (sx * (W / 2 - 120), sy * (D / 2 - 120), H - T)
+            foot = (top[0] + sx * splay, top[1] + sy * splay, 0.0)  # out on the diagonal
+            parts.append(_splayed_leg(top, foot, side=50.0))
+    mesh = trimesh.util.concatenate(parts)
+    placed = _placed(mesh)
+    prims = lex(voxelize(placed), mesh=placed)
+    sticks = [p for p in prims.items if p.kind in ("leg", "block")
+              and p.lo_mm[2] < 10 and p.hi_mm[2] > H - T - 30]
+    assert len(sticks) == 4, [(p.kind, p.lo_mm, p.hi_mm) for p in prims.items]
+    boxes = [b for p in prims.items for b in prims.shape_boxes_mm(p)]
+    plain = [prims.box_mm(p) for p in prims.items]
+    cov = primitive_coverage(placed.vertices_mm, placed.faces, boxes)["coverage"]
+    if not splay:  # a straight leg is its box
+        assert all(not p.segments for p in sticks)
+        assert cov >= 0.99
+        return
+    # the leg's box is mostly air; its segments hold a fraction of it and lie on its
+    # surface, where the plain boxes leave the slanted faces far from any face
+    for p in sticks:
+        vol = sum(np.prod(b - a) for a, b in prims.shape_boxes_mm(p))
+        lo, hi = prims.box_mm(p)
+        assert p.segments and vol < 0.6 * np.prod(hi - lo)
+    assert cov >= 0.98
+    plain_cov = primitive_coverage(placed.vertices_mm, placed.faces, plain)["coverage"]
+    assert cov > plain_cov + 0.1, (cov, plain_cov)  # about 0.8 with the boxes alone

@@ -133,7 +133,7 @@ def worker_analyse(path: str, furniture_type: str) -> dict:
                parse_type=getattr(a.parse, "furniture_type", "") if a.parse else "",
                parse_reason=getattr(a.parse, "reason", "") if a.parse else "")
     t0 = time.perf_counter()
-    boxes = [a.primitives.box_mm(p) for p in a.primitives.items]
+    boxes = [b for p in a.primitives.items for b in a.primitives.shape_boxes_mm(p)]
     pc = primitive_coverage(a.placed.vertices_mm, a.mesh.faces, boxes)
     out["primitive_coverage"] = pc["coverage"]
     out["primitive_coverage_s"] = time.perf_counter() - t0

@@ -321,6 +321,7 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
     items = [replace(p, id=i) for i, p in enumerate(items, start=1)]
     if planes is not None:
         items = [refine_box(p, grid, planes) for p in items]
+    items = [shape_segments(p, filled) for p in items]
     handle_vox = sum(h[2] for h in handles)
     notes = []
     if n_joined:
@@ -335,6 +336,73 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
                      "were left out")
     return Primitives(grid=grid, items=tuple(items), handle_voxels=handle_vox,
                       filled_voxels=total, notes=tuple(notes))
+
+
+SHAPED_KINDS = ("leg", "pole", "block")  # sticks and chunks; panels become sheet parts
+SHAPED_FILL = 0.8  # a box filled less than this may be a turned, splayed or bent piece
+SEGMENT_GAIN = 0.8  # segments are kept when they hold at most this share of the box
+MAX_SEGMENTS = 16
+
+
+def _slab_boxes(sub: np.ndarray, axis: int) -> list[tuple[list, list]]:
+    """Tight boxes of the filled voxels of ``sub`` in slabs across ``axis``, one per
+    connected piece of a slab's section (offsets inside ``sub``); a box the next slab
+    repeats grows through it."""
+    from scipy import ndimage
+
+    n = sub.shape[axis]
+    step = -(-n // MAX_SEGMENTS)
+    moved = np.moveaxis(sub, axis, 0)
+    other = [k for k in range(3) if k != axis]
+    out: list[tuple[list, list]] = []
+    open_: dict = {}  # section extents -> index in out of the box ending at this slab
+    for a in range(0, n, step):
+        sec = moved[a:a + step].any(axis=0)
+        labels, _ = ndimage.label(sec, structure=np.ones((3, 3), dtype=bool))
+        grown: dict = {}
+        for rs, cs in ndimage.find_objects(labels):
+            key = (rs.start, rs.stop, cs.start, cs.stop)
+            if key in open_:
+                out[open_[key]][1][axis] = min(n, a + step)
+                grown[key] = open_[key]
+                continue
+            lo, hi = [0, 0, 0], [0, 0, 0]
+            lo[axis], hi[axis] = a, min(n, a + step)
+            lo[other[0]], hi[other[0]] = rs.start, rs.stop
+            lo[other[1]], hi[other[1]] = cs.start, cs.stop
+            grown[key] = len(out)
+            out.append((lo, hi))
+        open_ = grown
+    return out
+
+
+def shape_segments(p: Primitive, filled: np.ndarray) -> Primitive:
+    """Give a sparsely filled stick or block the tight boxes of its voxels in slabs.
+
+    A turned leg narrows between its bulges, a splayed leg runs across its box on the
+    slant, a bent leg turns inside it: the box is mostly air and its faces lie far from
+    the surface.  Slabs across the axis that makes their boxes smallest follow the
+    piece; they are kept when they hold at most SEGMENT_GAIN of the box.
+    """
+    if p.kind not in SHAPED_KINDS or p.fill >= SHAPED_FILL:
+        return p
+    sub = filled[tuple(slice(a, b) for a, b in zip(p.lo, p.hi))]
+    if not sub.any():
+        return p
+    best, best_vol = None, SEGMENT_GAIN * float(sub.size)
+    for axis in range(3):
+        if sub.shape[axis] < 3:
+            continue
+        boxes = _slab_boxes(sub, axis)
+        vol = float(sum(np.prod(np.subtract(hi, lo)) for lo, hi in boxes))
+        if vol < best_vol and len(boxes) > 1:
+            best, best_vol = boxes, vol
+    if best is None:
+        return p
+    base = np.asarray(p.lo)
+    segs = tuple((tuple(int(v) for v in base + lo), tuple(int(v) for v in base + hi))
+                 for lo, hi in best)
+    return replace(p, segments=segs)
 
 
 def drop_separate_objects(items: list, grid: VoxelGrid, share: float = 0.02):

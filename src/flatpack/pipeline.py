@@ -170,9 +170,12 @@ def source_block(placed: PlacedMesh) -> dict:
 
 def primitive_record(prims: Primitives, p) -> dict:
     lo, hi = prims.box_mm(p)
-    return {"id": p.id, "kind": p.kind, "shape": p.shape, "min_mm": lo.tolist(),
-            "max_mm": hi.tolist(), "voxels": p.voxels, "fill": p.fill,
-            "surface_only": p.surface_only}
+    rec = {"id": p.id, "kind": p.kind, "shape": p.shape, "min_mm": lo.tolist(),
+           "max_mm": hi.tolist(), "voxels": p.voxels, "fill": p.fill,
+           "surface_only": p.surface_only}
+    if p.segments:  # a shaped stick or block: the boxes its surface is made of
+        rec["segments_mm"] = [[a.tolist(), b.tolist()] for a, b in prims.shape_boxes_mm(p)]
+    return rec
 
 
 def inspect_payload(a: Analysis, timer: Timer) -> dict:

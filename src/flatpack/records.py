@@ -132,6 +132,9 @@ class Primitive:
     fill: float = 1.0  # voxels / box volume
     lo_mm: tuple | None = None  # faces refined onto the mesh's planes (kit frame, mm)
     hi_mm: tuple | None = None
+    # a shaped stick or block (a turned, splayed or bent leg): tight boxes of its voxels
+    # in slabs along one axis, in voxel corner indices like lo/hi; () for a plain box
+    segments: tuple = ()
 
     @property
     def size_vox(self) -> tuple[int, int, int]:
@@ -156,6 +159,20 @@ class Primitives:
         if p.lo_mm is not None:
             return np.array(p.lo_mm, dtype=float), np.array(p.hi_mm, dtype=float)
         return self.grid.to_mm(p.lo), self.grid.to_mm(p.hi)
+
+    def shape_boxes_mm(self, p: Primitive) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The boxes a primitive's surface is made of: its segments clipped to its
+        (refined) box, or the box itself."""
+        lo, hi = self.box_mm(p)
+        if not p.segments:
+            return [(lo, hi)]
+        out = []
+        for slo, shi in p.segments:
+            a = np.maximum(self.grid.to_mm(slo), lo)
+            b = np.minimum(self.grid.to_mm(shi), hi)
+            if np.all(b > a):
+                out.append((a, b))
+        return out or [(lo, hi)]
 
 
 @dataclass(frozen=True)

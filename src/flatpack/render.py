@@ -52,9 +52,9 @@ def inspect_png(a, dpi: int = 90) -> bytes:
     ax2 = fig.add_subplot(1, 2, 2, projection="3d")
     kinds = set()
     for p in a.primitives.items:
-        lo, hi = a.primitives.box_mm(p)
         kinds.add(p.kind)
-        ax2.add_collection3d(Poly3DCollection(box_faces(lo, hi), facecolor=KIND_COLOURS.get(
+        faces3d = [f for lo, hi in a.primitives.shape_boxes_mm(p) for f in box_faces(lo, hi)]
+        ax2.add_collection3d(Poly3DCollection(faces3d, facecolor=KIND_COLOURS.get(
             p.kind, "#edc948"), edgecolor="#333333", linewidths=0.3, alpha=0.45))
     _axes_equal(ax2, v)
     title = f"{len(a.primitives.items)} primitives"
