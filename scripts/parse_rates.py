@@ -6,7 +6,8 @@
 For every model of ../shared/data/meshes/MANIFEST.tsv (and examples/*.obj, in mm) it
 runs the analysis up to the contact graphs (cached in scripts/.cache, keyed by the
 source of the stages before the parser, so parser and grammar changes re-parse only),
-then parses with the manifest's type (and with ``--auto``, with --type auto) and prints
+then parses with the manifest's type (and with ``--auto``, as --type auto does: every type
+oriented for itself, the next best up axes when none parses, then ranked) and prints
 per model: ok, seconds, search steps, the reason of a failure; per set: the rates; and
 the median and max parse time.  ``--save`` writes the outcomes as JSON, ``--compare``
 prints what changed against such a file.
@@ -95,29 +96,50 @@ def truth_check(m: dict, res) -> str:
     return compare_roles(Path(m["path"]), res)
 
 
-def run_one(args):
-    m, ftype = args
-    import flatpack.orient  # noqa: F401 - imported by the pipeline before the parser runs
+def _parse_typed(m: dict, ftype: str):
+    """(analysis, result, seconds) of one furniture type on its inferred up axis."""
     from flatpack import parse as parse_mod
-    from flatpack.pipeline import UP_RETRY_PARSE_S
-    try:
-        a = analysis(m, ftype)
-    except Exception as exc:  # noqa: BLE001
-        return {"name": m["name"], "set": m["set"], "type": ftype, "ok": False,
-                "reason": f"analysis failed: {exc}", "seconds": 0.0, "steps": 0, "chosen": ""}
+    a = analysis(m, ftype)
     t0 = time.perf_counter()
     res = parse_mod.parse(a, ftype)
     dt = time.perf_counter() - t0
-    # as the pipeline does: the next best up axes when the best gives no derivation
+    return a, res, dt
+
+
+def _restand(m: dict, ftype: str, a, res, dt):
+    """As pipeline._restand: the first next best up axis that gives a derivation."""
+    from flatpack import parse as parse_mod
+    from flatpack.pipeline import UP_RETRY_PARSE_S
     for rank in range(1, a.placed.up_alternatives + 1 if m.get("up", "auto") == "auto" else 1):
-        if res.ok:
-            break
         alt = analysis(m, ftype, rank)
         t0 = time.perf_counter()
         alt_res = parse_mod.parse(alt, ftype, time_limit_s=UP_RETRY_PARSE_S)
         dt += time.perf_counter() - t0
         if alt_res.ok:
-            a, res = alt, alt_res
+            return alt, alt_res, dt
+    return a, res, dt
+
+
+def run_one(args):
+    m, ftype = args
+    import flatpack.orient  # noqa: F401 - imported by the pipeline before the parser runs
+    from flatpack import catalog
+    from flatpack.parse import rank_results
+    try:
+        if ftype != "auto":
+            a, res, dt = _parse_typed(m, ftype)
+            if not res.ok:
+                a, res, dt = _restand(m, ftype, a, res, dt)
+        else:  # as pipeline.analyse: each type oriented for itself, then ranked
+            runs = [_parse_typed(m, t) for t in catalog.FURNITURE_TYPES]
+            if not any(r.ok for _, r, _ in runs):
+                runs = [_restand(m, t, *run) for t, run in zip(catalog.FURNITURE_TYPES, runs)]
+            best = rank_results([(r, x.placed.extents_mm) for x, r, _ in runs])
+            a, res = next((x, r) for x, r, _ in runs if r is best)
+            dt = sum(d for _, _, d in runs)
+    except Exception as exc:  # noqa: BLE001
+        return {"name": m["name"], "set": m["set"], "type": ftype, "ok": False,
+                "reason": f"analysis failed: {exc}", "seconds": 0.0, "steps": 0, "chosen": ""}
     labels = sorted(set(res.labels.values())) if res.ok else []
     out = {"name": m["name"], "set": m["set"], "type": ftype, "ok": bool(res.ok),
            "reason": res.reason if not res.ok else "", "seconds": round(dt, 4),

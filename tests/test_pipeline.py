@@ -610,3 +610,32 @@ def test_a_splayed_leg_is_described_by_segments_that_follow_it(splay):
     assert cov >= 0.98
     plain_cov = primitive_coverage(placed.vertices_mm, placed.faces, plain)["coverage"]
     assert cov > plain_cov + 0.1, (cov, plain_cov)  # about 0.8 with the boxes alone
+
+
+def test_a_primitive_lying_inside_the_others_is_dropped_unless_they_are_mostly_air():
+    from flatpack.lex import drop_contained
+    from flatpack.records import Primitive
+    filled = np.zeros((40, 20, 30), dtype=bool)
+    filled[0:40, 0:20, 10:12] = True  # a shelf
+    filled[0:2, 0:20, 0:30] = True  # a side
+
+    def prim(pid, kind, lo, hi, fill=1.0):
+        n = int(filled[tuple(slice(a, b) for a, b in zip(lo, hi))].sum())
+        return Primitive(id=pid, kind=kind, lo=lo, hi=hi, voxels=n, fill=fill)
+
+    shelf = prim(1, "h", (0, 0, 10), (40, 20, 12))
+    side = prim(2, "v", (0, 0, 0), (2, 20, 30))
+    strip = prim(3, "f", (2, 0, 10), (40, 1, 12))  # the shelf's front edge drawn again
+    corner = prim(4, "pole", (0, 0, 10), (2, 20, 12))  # where side and shelf cross
+    knob = prim(5, "handle", (10, 0, 10), (12, 1, 12))
+    kept, gone = drop_contained([shelf, side, strip, corner, knob], filled)
+    assert gone == 2 and [p.id for p in kept] == [1, 2, 5]
+    # a sparse box (bent or scattered pieces) holds nothing: its pieces may be the parts
+    airy = prim(1, "block", (0, 0, 10), (40, 20, 12), fill=0.3)
+    kept, gone = drop_contained([airy, strip], filled)
+    assert gone == 0
+    # a box half outside the others stays
+    filled[20:40, 0:1, 12:20] = True
+    tall = prim(6, "f", (20, 0, 10), (40, 1, 20))
+    kept, gone = drop_contained([shelf, side, tall], filled)
+    assert gone == 0

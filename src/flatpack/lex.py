@@ -318,6 +318,7 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
     items += [_make_handle(len(items) + 1 + j, h, grid) for j, h in enumerate(handles)]
     items = [replace(p, id=i) for i, p in enumerate(items, start=1)]
     items, props = drop_separate_objects(items, grid)
+    items, n_inside = drop_contained(items, filled)
     items = [replace(p, id=i) for i, p in enumerate(items, start=1)]
     if planes is not None:
         items = [refine_box(p, grid, planes) for p in items]
@@ -328,6 +329,8 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
         notes.append(f"{n_joined} boards of the top joined into one panel")
     if absorbed:
         notes.append(f"{absorbed} left-over voxels joined the primitive they sit on")
+    if n_inside:
+        notes.append(f"{n_inside} primitive(s) lying wholly inside others were dropped")
     if noise:
         notes.append(f"{noise} left-over voxels belong to no part and were dropped")
     if props:
@@ -403,6 +406,43 @@ def shape_segments(p: Primitive, filled: np.ndarray) -> Primitive:
     segs = tuple((tuple(int(v) for v in base + lo), tuple(int(v) for v in base + hi))
                  for lo, hi in best)
     return replace(p, segments=segs)
+
+
+CONTAINED_SHARE = 0.98  # a primitive with this share of its voxels in other boxes adds nothing
+HOLDER_FILL = 0.5  # a box mostly air (a sparse block around bent or scattered pieces) holds nothing
+
+
+def drop_contained(items: list, filled: np.ndarray, share: float = CONTAINED_SHARE):
+    """Drop primitives whose voxels lie inside the boxes of the others.
+
+    A mesh often draws a front strip or a crossing block as its own faces over a panel
+    that is already whole (a shelf's front edge, a divider's front where the shelves
+    cross it): the strip becomes a token that explains no voxel the panels do not, and
+    a part the grammar has no place for.  Smallest first, so that of two boxes that
+    hold each other the larger stays; handles are kept (a handle recessed in a door is
+    still hardware).  Only boxes at least HOLDER_FILL full hold anything: a sparse box
+    is a poor token, and the pieces inside it may be the real parts.  Discs and
+    cylinders hold only what their round shape holds, so they hold nothing here.  Returns (items kept, how many were dropped)."""
+    kept = list(items)
+    for p in sorted(items, key=lambda q: (q.voxels, q.id)):
+        if p.kind == "handle":
+            continue
+        sl = tuple(slice(a, b) for a, b in zip(p.lo, p.hi))
+        mine = np.asarray(filled[sl], dtype=bool)
+        n = int(mine.sum())
+        if not n:
+            continue
+        held = np.zeros_like(mine)
+        for q in kept:
+            if q is p or q.shape in ("disc", "cylinder") or q.fill < HOLDER_FILL:
+                continue
+            lo = np.maximum(q.lo, p.lo) - np.asarray(p.lo)
+            hi = np.minimum(q.hi, p.hi) - np.asarray(p.lo)
+            if np.all(hi > lo):
+                held[tuple(slice(a, b) for a, b in zip(lo, hi))] = True
+        if int((mine & held).sum()) >= share * n:
+            kept.remove(p)
+    return kept, len(items) - len(kept)
 
 
 def drop_separate_objects(items: list, grid: VoxelGrid, share: float = 0.02):
