@@ -33,7 +33,7 @@ SEGMENTS = 24  # cylinder sides; a multiple of 4, so the polygon reaches its bou
 CABINET_ROLES = {
     "side": "v", "top": "ht", "bottom": "hb", "shelf": "ha", "divider": "v", "back": "k",
     "door": "fdoor", "drawer": "fdrawer", "handle": "fhandle", "leg": "leg", "wheel": "wheel",
-    "plinth": "plinth",
+    "plinth": "plinth", "rail": "rail",
 }
 TABLE_ROLES = {
     "tabletop": "top", "leg": "leg", "apron": "apron", "foot": "ph", "stretcher": "stretcher",
@@ -276,8 +276,54 @@ def desk_panels(W=1400.0, D=650.0, H=730.0, top_t=25.0, side_t=18.0, side_setbac
         up="z", front="-y", offset=(3200.0, 1850.0, -365.0), parts=tuple(parts))
 
 
+def wardrobe(W=1000.0, D=580.0, H=2010.0, T=18.0, base=60.0, back_t=3.0, shelf_gap=280.0,
+             rail_d=30.0, rail_drop=60.0, gap=3.0, handle_l=196.0, handle_w=12.0,
+             handle_d=30.0) -> Model:
+    """A PAX-like wardrobe: two doors over a carcass with a hat shelf near the top and a
+    round clothes rail hung under it at mid-depth, between the sides.
+
+    The sides stand on the floor; the bottom is raised ``base`` mm on a front plinth.  The
+    rail is a cylinder ``rail_d`` across, ``rail_drop`` mm under the shelf, its ends on the
+    sides' inner faces (rail sockets screw to the sides).  Full-overlay doors from the
+    floor plinth's top to the top's top face; bar handles stand proud of them.
+    """
+    y_back = (D + T + handle_d) / 2  # centred on y = 0 with the doors and handles
+    y1 = y_back - back_t  # the carcass's back plane; the back behind it
+    y0 = y_back - D  # the carcass's front plane; doors and handles stand before it
+    xi = W / 2 - T
+    parts = []
+    side = box("side", "side-left", (-W / 2, y0, 0), (-xi, y1, H))
+    parts += [side, mirror_x(side, "side-right")]
+    parts.append(box("bottom", "bottom", (-xi, y0, base), (xi, y1, base + T)))
+    parts.append(box("top", "top", (-xi, y0, H - T), (xi, y1, H)))
+    parts.append(box("plinth", "plinth", (-xi, y0, 0), (xi, y0 + T, base)))
+    z_shelf = H - T - shelf_gap - T
+    parts.append(box("shelf", "shelf-hat", (-xi, y0, z_shelf), (xi, y1, z_shelf + T)))
+    yc = (y0 + y1) / 2
+    zr = z_shelf - rail_drop
+    parts.append(box("rail", "rail", (-xi, yc - rail_d / 2, zr - rail_d), (xi, yc + rail_d / 2, zr),
+                     shape="cylinder", axis=0))
+    parts.append(box("back", "back", (-W / 2, y1, 0), (W / 2, y_back, H)))
+    x_out = W / 2 - gap / 2
+    y_door = y0 - T
+    door = box("door", "door-left", (-x_out, y_door, base), (-gap / 2, y0, H))
+    parts += [door, mirror_x(door, "door-right")]
+    hz = 1000.0
+    handle = box("handle", "handle-left", (-60.0, y_door - handle_d, hz),
+                 (-60.0 + handle_w, y_door, hz + handle_l))
+    parts += [handle, mirror_x(handle, "handle-right")]
+    return Model(
+        "wardrobe", "cabinet",
+        "PAX-like wardrobe: two doors, a hat shelf, a clothes rail under it",
+        ("PAX wardrobe 100x60x201 cm (ikea_products.csv): a 580 mm carcass and 18 mm doors",
+         "clothes rail: IVAR shelving unit with clothes rail and BRIMNES wardrobes "
+         "(ikea_products.csv); its height and socket are tool choices"),
+        up="y", front="-z", offset=(0.0, 0.0, 0.0), parts=tuple(parts))
+
+
 def models() -> list[Model]:
-    return [alve(), billy(), cabinet_wheels(), table_4legs(), trestle_table(), desk_panels()]
+    return [alve(), billy(), cabinet_wheels(), table_4legs(), trestle_table(), desk_panels(),
+            wardrobe()]
 
 
 # ---------------------------------------------------------------------------- frames

@@ -13,11 +13,11 @@ import pytest
 import trimesh
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-NAMES = ["alve", "billy", "cabinet-wheels", "table-4legs", "trestle-table", "desk-panels"]
+NAMES = ["alve", "billy", "cabinet-wheels", "table-4legs", "trestle-table", "desk-panels", "wardrobe"]
 ROLES = {
     "cabinet": {"side": "v", "top": "ht", "bottom": "hb", "shelf": "ha", "divider": "v",
                 "back": "k", "door": "fdoor", "drawer": "fdrawer", "handle": "fhandle",
-                "leg": "leg", "wheel": "wheel", "plinth": "plinth"},
+                "leg": "leg", "wheel": "wheel", "plinth": "plinth", "rail": "rail"},
     "table": {"tabletop": "top", "leg": "leg", "apron": "apron", "foot": "ph",
               "stretcher": "stretcher", "side": "vs", "modesty": "modesty", "shelf": "shelf"},
 }
@@ -31,6 +31,11 @@ def _generator():
     sys.modules[spec.name] = module  # dataclasses look their module up
     spec.loader.exec_module(module)
     return module
+
+
+def _cylinder_axis(ext) -> int:
+    """A cylinder's axis: the extent unlike the other two (a wheel's width, a rail's length)."""
+    return next(k for k in range(3) if np.isclose(*np.delete(np.asarray(ext, float), k)))
 
 
 def _truth(name):
@@ -94,10 +99,11 @@ def test_truth_schema(name):
         assert (ext >= 0).all(), p
         assert p["surface_only"] == (p["shape"] == "quad") == bool((ext == 0).any()), p
         if p["shape"] == "cylinder":
-            axis = int(np.argmin(ext))
+            axis = _cylinder_axis(ext)
             d = float(np.delete(ext, axis)[0])
             assert p["size_mm"] == pytest.approx([d, d, float(ext[axis])]), p
-            assert 60 <= d <= 80, "wheels: radius 30-40 mm"
+            if p["name"] == "wheel":
+                assert 60 <= d <= 80, "wheels: radius 30-40 mm"
         else:
             assert p["size_mm"] == pytest.approx(sorted(ext.tolist(), reverse=True)), p
     # up and front agree with model_to_kit: the file's up goes to kit +Z, its front to kit -Y
@@ -117,7 +123,7 @@ def test_truth_schema(name):
 
 def test_conventions_vary():
     ups = [_truth(n)["up"] for n in NAMES]
-    assert ups.count("y") == 2 and ups.count("z") == len(NAMES) - 2
+    assert ups.count("y") >= 2 and ups.count("z") >= 2 and ups.count("y") + ups.count("z") == len(NAMES)
     assert len({_truth(n)["front"] for n in NAMES}) >= 3
 
 
@@ -145,7 +151,7 @@ def test_every_truth_part_is_in_the_mesh(name):
     for p in t["parts"]:
         lo, hi = np.array(p["min_mm"]), np.array(p["max_mm"])
         if p["shape"] == "cylinder":
-            axis = int(np.argmin(hi - lo))
+            axis = _cylinder_axis(hi - lo)
             c = (lo + hi) / 2
             points = []
             for end in (lo[axis], hi[axis]):

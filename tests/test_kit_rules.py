@@ -14,7 +14,8 @@ from flatpack.samplekit import sample_kit
 from flatpack.solve import AxisSystem, BoxSystem
 from flatpack.verify import check
 
-PARSING_EXAMPLES = ["alve", "billy", "cabinet-wheels", "desk-panels", "table-4legs", "trestle-table"]
+PARSING_EXAMPLES = ["alve", "billy", "cabinet-wheels", "desk-panels", "table-4legs", "trestle-table",
+                    "wardrobe"]
 
 
 def _match(kit, truth):

@@ -639,3 +639,18 @@ def test_a_primitive_lying_inside_the_others_is_dropped_unless_they_are_mostly_a
     tall = prim(6, "f", (20, 0, 10), (40, 1, 20))
     kept, gone = drop_contained([shelf, side, tall], filled)
     assert gone == 0
+
+
+@pytest.mark.parametrize("turned", [False, True])
+def test_a_closed_wardrobe_faces_the_way_its_handles_stand_out(turned):
+    # doors as covered as the back: the handles standing proud of the doors tell the front
+    mesh = load_mesh(EXAMPLES / "wardrobe.obj")  # Y up, front -z
+    v = np.asarray(mesh.vertices, float)
+    if turned:  # a half turn about the up axis: the front is now +z
+        v = v * np.array([-1.0, 1.0, -1.0])
+    m = MeshInput(path="w.obj", sha256="", file_format="obj", vertices=frozen_array(v),
+                  faces=mesh.faces, units="mm")
+    placed = orient(m, OrientOptions(units="mm", furniture_type="cabinet"))
+    assert placed.up == "y"
+    assert placed.front == ("z" if turned else "-z")
+    assert any("handles stand proud" in e for e in placed.scale_evidence)

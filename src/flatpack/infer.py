@@ -462,8 +462,11 @@ def contact_axis(a: Draft, b: Draft, tol: float, skip: int = -1) -> tuple[int, i
     for k in range(3):
         if k == skip:
             continue
-        starts_in = (b.lo[k] - tol <= a.lo[k] <= b.hi[k] + tol) and a.hi[k] > b.hi[k] + tol
-        ends_in = (b.lo[k] - tol <= a.hi[k] <= b.hi[k] + tol) and a.lo[k] < b.lo[k] - tol
+        # a's body lies beyond b: by the tolerance, or by half of a where a is thinner
+        # (an 18 mm door before a side, measured with voxels of 12 mm or more)
+        beyond = min(tol, 0.5 * float(a.hi[k] - a.lo[k]))
+        starts_in = (b.lo[k] - tol <= a.lo[k] <= b.hi[k] + tol) and a.hi[k] > b.hi[k] + beyond
+        ends_in = (b.lo[k] - tol <= a.hi[k] <= b.hi[k] + tol) and a.lo[k] < b.lo[k] - beyond
         overlap = max(0.0, float(min(a.hi[k], b.hi[k]) - max(a.lo[k], b.lo[k])))
         for ok, side in ((starts_in, 1), (ends_in, -1)):
             if ok:

@@ -189,6 +189,36 @@ def _main_layers(coords: np.ndarray, piece: np.ndarray, value: np.ndarray, lo: n
         hi[ids[far], k] = body_hi[far]
 
 
+LOOSE_SHARE = 0.95  # a box holding another with this share of its voxels is a loose fit of it
+
+
+def _loose_boxes(lo: np.ndarray, hi: np.ndarray, counts: np.ndarray,
+                 seed_counts: np.ndarray) -> np.ndarray:
+    """Grown boxes that are a front's grown box reaching further forward, holding nearly
+    no more.
+
+    A handle standing on a door grows, through the door behind it, into a box of the
+    whole door and the handle's depth: a few voxels more than the door's own box, and
+    so taken first, though it is the door's box made loose by a handle.  A box is loose
+    when it is the box grown from a larger seed, a front-facing panel, with the same
+    width and height, reaching out in front of it, and at most 1 - LOOSE_SHARE more
+    voxels.  Loose boxes are taken after the others: the tight box wins, and the handle
+    is left over as a handle.  (Only fronts: leg ends standing through a top are the
+    legs', and the top's box may hold them.)"""
+    n = len(lo)
+    out = np.zeros(n, dtype=bool)
+    if n < 2:
+        return out
+    size = hi - lo
+    front = np.argmin(size, axis=1) == 1  # front-facing panels: thin along the depth
+    for i in np.flatnonzero(counts > 0):
+        same = np.all((lo[:, [0, 2]] == lo[i, [0, 2]]) & (hi[:, [0, 2]] == hi[i, [0, 2]]), axis=1)
+        before = (lo[:, 1] > lo[i, 1]) & (hi[:, 1] == hi[i, 1])  # i reaches out in front
+        out[i] = bool(np.any(front & same & before & (seed_counts > seed_counts[i])
+                             & (counts >= LOOSE_SHARE * counts[i])))
+    return out
+
+
 def grow_boxes(integral: Integral, lo: np.ndarray, hi: np.ndarray, thin_axis: np.ndarray,
                thin_max: np.ndarray, layer_fill: float = LEX.layer_fill,
                max_iter: int = 4096) -> tuple[np.ndarray, np.ndarray]:
@@ -286,7 +316,9 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
 
     # 3. selection, largest first
     counts = integral.count(glo, ghi)
-    order = sorted(range(len(seeds)), key=lambda i: (-int(counts[i]), tuple(glo[i]), int(vals[i])))
+    loose = _loose_boxes(glo, ghi, counts, integral.count(lo, hi))
+    order = sorted(range(len(seeds)), key=lambda i: (bool(loose[i]), -int(counts[i]),
+                                                      tuple(glo[i]), int(vals[i])))
     claimed = np.zeros(filled.shape, dtype=bool)
     chosen = []
     for i in order:
@@ -626,7 +658,11 @@ class FacePlanes:
                                       t[:, :, o].min(axis=1), t[:, :, o].max(axis=1),
                                       norm[sel] / 2)
 
-    def area_by_plane(self, k, sign, face, window, lo2, hi2) -> dict:
+    def area_by_plane(self, k, sign, face, window, lo2, hi2, own: dict | None = None) -> dict:
+        """Area of the triangles on each plane near ``face`` clipped to the rectangle
+        lo2..hi2; ``own`` (when given) gets, per plane, the area of the triangles lying
+        wholly inside the rectangle grown by ``window`` (a part's own face, not one of a
+        larger part running on past it)."""
         c, t2, bmin, bmax, area = self.by[(k, sign)]
         sel = (np.abs(c - face) <= window) & np.all(bmax > lo2, axis=1) & np.all(bmin < hi2, axis=1)
         idx = np.flatnonzero(sel)[:2000]
@@ -638,10 +674,14 @@ class FacePlanes:
             a[clip] = _clip_areas(np.ascontiguousarray(t2[idx[clip]], dtype=np.float64),
                                   np.asarray(lo2, dtype=np.float64), np.asarray(hi2, dtype=np.float64))
         out: dict = {}
-        for ci, ai in zip(c[idx].tolist(), a.tolist()):
+        inner = (np.all(bmin[idx] >= np.asarray(lo2) - window, axis=1)
+                 & np.all(bmax[idx] <= np.asarray(hi2) + window, axis=1))
+        for ci, ai, ii in zip(c[idx].tolist(), a.tolist(), inner.tolist()):
             if ai > 0:
                 key = round(ci * 4) / 4
                 out[key] = out.get(key, 0.0) + ai
+                if own is not None and ii:
+                    own[key] = own.get(key, 0.0) + ai
         return out
 
 
@@ -686,6 +726,9 @@ def refine_box(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float 
     return replace(p, lo_mm=tuple(float(v) for v in new_lo), hi_mm=tuple(float(v) for v in new_hi))
 
 
+OWN_TIE = 0.75  # planes within this share of the best footprint area are alike (a round end: pi/4)
+
+
 def _axis_planes(planes: FacePlanes, k: int, lo_k: float, hi_k: float, lo2, hi2, pitch: float,
                  window: float, outward: int) -> list:
     """The planes of a box's low and high faces across axis k (None where there is no
@@ -698,8 +741,9 @@ def _axis_planes(planes: FacePlanes, k: int, lo_k: float, hi_k: float, lo2, hi2,
         # look in the box's outer voxel layers first, then deeper: a part that grew
         # through a small gap into its neighbour has its own face further inside
         for reach in (window, window + 1.0):
+            own: dict = {}
             cand = planes.area_by_plane(k, outward * (1 if high else -1), face, reach * pitch,
-                                        lo2, hi2)
+                                        lo2, hi2, own)
             # the part's own face lies in the box's outermost voxel layer: a plane more
             # than half a voxel outside the box is the face of a part in front of it
             # (a door over a side's front edge), not this part's; and a plane must
@@ -710,7 +754,14 @@ def _axis_planes(planes: FacePlanes, k: int, lo_k: float, hi_k: float, lo2, hi2,
             if found:
                 break
         if found:
-            out[int(high)] = max(found.items(), key=lambda kv: (kv[1], -abs(kv[0] - face)))[0]
+            # of planes carrying about as much of the footprint, the part's own face (its
+            # triangles end within the footprint) beats the face of a larger part running
+            # on past it (a side's outer face beyond the end of the bottom between the
+            # sides), then the nearer
+            best = max(found.values())
+            out[int(high)] = max(found.items(), key=lambda kv: (
+                kv[1] >= OWN_TIE * best, own.get(kv[0], 0.0) >= 0.5 * kv[1], kv[1],
+                -abs(kv[0] - face)))[0]
     return out
 
 

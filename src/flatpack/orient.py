@@ -57,6 +57,9 @@ PRIOR_WEIGHT = 0.6
 # a difference in top height between the two ends of the depth axis, as a share
 # of the height, that reads as a hutch or upper cabinet standing at the back
 STEP_SHARE = 0.25
+# a closed end whose outermost faces are under this share of its face area (handles before
+# doors), the other end's over 1 - this (a flat back): the first is the front
+PROUD_SHARE = 0.25
 # up axes scoring within this of the best are tried, in order, when the best gives no
 # derivation (a desk with a hutch lying on its side scores close to standing)
 UP_ALT_MARGIN = 1.0
@@ -413,12 +416,15 @@ def score_orientations(occ: np.ndarray, extents: np.ndarray, furniture_type: str
 
 
 def choose_front(occ: np.ndarray, extents: np.ndarray, up: tuple[int, int],
-                 furniture_type: str) -> tuple[tuple[int, int], str]:
+                 furniture_type: str, vertices: np.ndarray | None = None,
+                 faces: np.ndarray | None = None) -> tuple[tuple[int, int], str]:
     """The file's signed axis that faces the viewer (becomes -Y).
 
     An open side (clearly less covered than the sides of the other axis) is the
     front: shelves and drawers open there.  Otherwise the depth axis is the
-    shorter horizontal extent, and its less covered end is the front.
+    shorter horizontal extent, and its less covered end is the front; where both
+    ends are closed alike, the end whose outermost faces are a small share of its
+    face area (handles standing proud of the doors) is (``proud_share``).
     """
     horiz = [b for b in range(3) if b != up[0]]
     cov = {(b, t): face_coverage(occ, b, t) for b in horiz for t in (1, -1)}
@@ -443,9 +449,37 @@ def choose_front(occ: np.ndarray, extents: np.ndarray, up: tuple[int, int],
         why += f", less covered at {axis_name(depth_axis, sign)} " \
                f"({min(cov_pos, cov_neg):.2f} against {max(cov_pos, cov_neg):.2f})"
     else:
-        sign = 1
-        why += f"; front and back alike, {axis_name(depth_axis, 1)} taken as the front"
+        proud = ({t: proud_share(vertices, faces, depth_axis, t) for t in (1, -1)}
+                 if vertices is not None else {})
+        if proud and min(proud.values()) < PROUD_SHARE and max(proud.values()) > 1 - PROUD_SHARE:
+            # a closed carcass, its doors as flat as its back: handles and knobs stand proud
+            # of the front, while the back is flat (it goes against the wall)
+            sign = 1 if proud[1] < proud[-1] else -1
+            why += (f"; the faces alike, but only {min(proud.values()):.0%} of the face area "
+                    f"at {axis_name(depth_axis, sign)} is its outermost (handles stand proud)")
+        else:
+            sign = 1
+            why += f"; front and back alike, {axis_name(depth_axis, 1)} taken as the front"
     return (depth_axis, sign), why
+
+
+def proud_share(vertices: np.ndarray, faces: np.ndarray, axis: int, sign: int,
+                near: float = 0.01, outer: float = 0.15) -> float:
+    """Of the area of faces square to ``axis`` in the outer ``outer`` of the depth at
+    the (axis, sign) end, the share within ``near`` of the depth of the outermost
+    point: about 1 for a flat back, small for doors behind handles."""
+    tri = np.asarray(vertices, float)[np.asarray(faces)]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = np.linalg.norm(n, axis=1)
+    square = np.abs(n[:, axis]) > 0.95 * np.maximum(area, 1e-300)
+    pos = sign * tri[:, :, axis].mean(axis=1)
+    used = sign * np.asarray(vertices, float)[np.unique(faces), axis]
+    top, depth = float(used.max()), float(np.ptp(used))
+    out = square & (pos >= top - outer * depth)
+    total = float(area[out].sum())
+    if total <= 0:
+        return 1.0
+    return float(area[out & (pos >= top - near * depth)].sum() / total)
 
 
 def height_step(occ: np.ndarray, axis: int, up: tuple[int, int], end_share: float = 0.2) -> float:
@@ -551,7 +585,7 @@ def orient(mesh: MeshInput, options: OrientOptions = OrientOptions()) -> PlacedM
     else:
         up = _parse_axis(options.up, "up")
     if front_inferred:
-        front, why = choose_front(occ, extents, up, options.furniture_type)
+        front, why = choose_front(occ, extents, up, options.furniture_type, verts_a, faces)
         evidence.append(f"front {axis_name(*front)}: {why}")
     else:
         front = _parse_axis(options.front, "front")
