@@ -654,3 +654,30 @@ def test_a_closed_wardrobe_faces_the_way_its_handles_stand_out(turned):
     assert placed.up == "y"
     assert placed.front == ("z" if turned else "-z")
     assert any("handles stand proud" in e for e in placed.scale_evidence)
+
+
+def test_a_shelf_ending_against_a_thin_back_does_not_cut_the_back():
+    # a wardrobe with a 3 mm back: the hat shelf's faces end at the back's face but lie in
+    # its voxel layer, and read as a seam right across the back; the back is one panel
+    from flatpack.lex import lex
+    W, D, H, T, base = 1000.0, 580.0, 2000.0, 18.0, 60.0
+    xi = W / 2 - T
+    parts = [((-W / 2, -D / 2, 0), (-xi, D / 2 - 3, H)), ((xi, -D / 2, 0), (W / 2, D / 2 - 3, H)),
+             ((-xi, -D / 2, base), (xi, D / 2 - 3, base + T)),
+             ((-W / 2, -D / 2, H), (W / 2, D / 2, H + T)),
+             ((-W / 2, D / 2 - 3, base), (W / 2, D / 2, H)),  # the back
+             ((-xi, -D / 2 + 20, 0), (xi, -D / 2 + 20 + T, base)),  # plinth
+             ((-xi, -D / 2, 1700), (xi, D / 2 - 3, 1718)),  # hat shelf against the back
+             ((-xi, -15, 1620), (xi, 15, 1650))]  # clothes rail
+    for a, b in [(-W / 2 + 1.5, -1.5), (1.5, W / 2 - 1.5)]:
+        parts.append(((a, -D / 2 - T, 60), (b, -D / 2, H)))  # doors
+    for hx in (-60, 40):
+        parts.append(((hx, -D / 2 - T - 25, 1000), (hx + 20, -D / 2 - T, 1200)))  # handles
+    mesh = trimesh.util.concatenate([trimesh.creation.box(bounds=np.array([lo, hi], float))
+                                     for lo, hi in parts])
+    mesh.vertices -= np.array([0.0, (mesh.vertices[:, 1].max() + mesh.vertices[:, 1].min()) / 2, 0.0])
+    placed = _placed(mesh)
+    prims = lex(voxelize(placed), mesh=placed)
+    backs = [p for p in prims.items if p.kind == "f" and p.hi_mm[1] > 250]
+    assert len(backs) == 1, [(p.lo_mm, p.hi_mm) for p in backs]
+    assert backs[0].hi_mm[2] - backs[0].lo_mm[2] > 1900

@@ -701,11 +701,7 @@ def refine_box(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float 
     new_lo, new_hi = lo.copy(), hi.copy()
     moved = np.zeros((3, 2), dtype=bool)
     for k in range(3):
-        o = [j for j in range(3) if j != k]
-        lo2 = lo[o] + 0.25 * pitch
-        hi2 = hi[o] - 0.25 * pitch
-        if np.any(hi2 <= lo2):
-            lo2, hi2 = lo[o], hi[o]
+        lo2, hi2 = _across(grid, p, k)
         got = _axis_planes(planes, k, lo[k], hi[k], lo2, hi2, pitch, window, 1)
         if got[0] is None or got[1] is None:
             flipped = _axis_planes(planes, k, lo[k], hi[k], lo2, hi2, pitch, window, -1)
@@ -796,10 +792,13 @@ def _refine_edges(lo, hi, moved, planes: FacePlanes, pitch: float) -> None:
 
 
 def _best_seam(samples, lo, hi, t, others, pitch: float, slack: float, share: float,
-               axes=(0, 1, 2), across_thin: bool = False):
+               axes=(0, 1, 2), across_thin: bool = False, slab=None):
     """The strongest seam across a panel box (mm) of thin axis ``t``, cut across one of
     ``axes`` (and across ``t`` itself when ``across_thin``): (score, axis, position), or
-    None.  Faces of the ``others`` boxes grown into it are no seams."""
+    None.  Faces of the ``others`` boxes grown into it are no seams.  ``slab`` (lo, hi
+    in mm along ``t``: the panel's own faces) keeps a seam across the panel inside its
+    real thickness: a shelf ending against a 3 mm back lies in the back's voxel layer,
+    but its faces stop at the back's face."""
     best = None
     for u, (pts, wts) in samples.items():
         if (u == t and not across_thin) or u not in axes:
@@ -808,8 +807,10 @@ def _best_seam(samples, lo, hi, t, others, pitch: float, slack: float, share: fl
         cross = float(np.prod([hi[k] - lo[k] for k in w]))
         if cross <= 0:
             continue
-        idx = np.flatnonzero(np.all((pts >= lo - 0.3 * pitch) & (pts <= hi + 0.3 * pitch),
-                                    axis=1))
+        inside = np.all((pts >= lo - 0.3 * pitch) & (pts <= hi + 0.3 * pitch), axis=1)
+        if slab is not None and u != t:
+            inside &= (pts[:, t] >= slab[0]) & (pts[:, t] <= slab[1])
+        idx = np.flatnonzero(inside)
         sub = pts[idx]
         for olo, ohi in others:  # faces of another part (grown into this box) are not seams
             if len(sub) == 0:
@@ -860,11 +861,11 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
     filled = np.asarray(grid.filled)
     slack = (0.25 if planes is not None else 0.5) * pitch  # boxes on the mesh's planes are exact
 
-    def split(lo_v, hi_v, t, depth, others, only_thin=False):
+    def split(lo_v, hi_v, t, depth, others, only_thin=False, slab=None):
         lo, hi = grid.to_mm(lo_v), grid.to_mm(hi_v)
         thick = hi_v[t] - lo_v[t] >= THICK_SEAM_VOX
         seam = (_best_seam(samples, lo, hi, t, others, pitch, slack, share, across_thin=thick,
-                           axes=(t,) if only_thin else (0, 1, 2))
+                           axes=(t,) if only_thin else (0, 1, 2), slab=slab)
                 if depth < 8 else None)
         if seam is None:
             return [(lo_v, hi_v)]
@@ -881,7 +882,7 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
             if u == t:  # two layers: each is whole (the faces of the parts standing on
                 out.append((plo, phi))  # a bottom, let into it, are no seams in it)
             elif phi[u] - plo[u] >= 2:  # thinner is the gap between two fronts
-                out += split(plo, phi, t, depth + 1, others)
+                out += split(plo, phi, t, depth + 1, others, slab=slab)
         return out
 
     out = []
@@ -904,7 +905,15 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
             out.append(p)
             continue
         boxes = [mm[id(q)] for q in items if q is not p and id(q) in mm]
-        pieces = split(list(p.lo), list(p.hi), t, 0, boxes, only_thin=p.kind not in ("h", "v", "f"))
+        slab = None
+        if planes is not None and p.kind in ("h", "v", "f"):
+            # the panel's own faces, when the mesh has both: a seam lies between them
+            own = _axis_planes(planes, t, *grid.to_mm(p.lo)[[t]], *grid.to_mm(p.hi)[[t]],
+                               *_across(grid, p, t), pitch, 1.5, 1)
+            if own[0] is not None and own[1] is not None and own[0] <= own[1]:
+                slab = (own[0] - 0.05 * pitch, own[1] + 0.05 * pitch)
+        pieces = split(list(p.lo), list(p.hi), t, 0, boxes, only_thin=p.kind not in ("h", "v", "f"),
+                       slab=slab)
         if len(pieces) == 1:
             out.append(p)
             continue
@@ -923,6 +932,15 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
             else:
                 out.append(_reboxed(p, filled, plo, phi))
     return out
+
+
+def _across(grid: VoxelGrid, p: Primitive, k: int):
+    """The footprint of a primitive's box across axis k (mm), a quarter voxel in from its
+    edges, as refine_box takes it."""
+    o = [j for j in range(3) if j != k]
+    lo, hi = grid.to_mm(p.lo)[o], grid.to_mm(p.hi)[o]
+    lo2, hi2 = lo + 0.25 * grid.pitch_mm, hi - 0.25 * grid.pitch_mm
+    return (lo2, hi2) if np.all(hi2 > lo2) else (lo, hi)  # a sliver: its whole footprint
 
 
 def _layers_differ(filled: np.ndarray, a, b, t: int, by: int = 3) -> bool:
