@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from boxes import FIGURE5, graph_from_boxes
+from conftest import SHARED, needs_shared
 from flatpack import parse as P
 from flatpack.grammar import GRAMMAR_DIR, load_grammar
 
@@ -390,3 +391,15 @@ def test_an_open_bookcase_with_rails_under_its_top():
     assert res.ok, res.reason
     assert res.labels[6] == "front-rail" and res.labels[7] == "back-rail"
     assert not res.completed or all(c["role"] != "k" for c in res.completed)
+
+
+@needs_shared()
+def test_a_divider_flush_with_the_shelves_is_no_door_standing_open():
+    # psb m855: a shelf in the lower cell ends on a divider that stops under it (an
+    # L-shaped cell, which the guillotine grammar cannot split).  Read as a door standing
+    # open, the divider let the rest parse.  A side-facing panel stands open only where
+    # it reaches out in front of the carcass, and flush with the shelves it does not.
+    from flatpack.pipeline import AnalysisOptions, analyse
+    a = analyse(SHARED / "psb_m855.off", AnalysisOptions(furniture_type="cabinet"))
+    if a.parse.ok:
+        assert "door" not in a.parse.labels.values(), a.parse.labels

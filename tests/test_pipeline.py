@@ -656,7 +656,7 @@ def test_a_closed_wardrobe_faces_the_way_its_handles_stand_out(turned):
     assert any("handles stand proud" in e for e in placed.scale_evidence)
 
 
-def test_a_shelf_ending_against_a_thin_back_does_not_cut_the_back():
+def test_a_wardrobe_with_a_thin_back_and_a_top_over_the_sides_lexes_as_drawn():
     # a wardrobe with a 3 mm back: the hat shelf's faces end at the back's face but lie in
     # its voxel layer, and read as a seam right across the back; the back is one panel
     from flatpack.lex import lex
@@ -681,3 +681,9 @@ def test_a_shelf_ending_against_a_thin_back_does_not_cut_the_back():
     backs = [p for p in prims.items if p.kind == "f" and p.hi_mm[1] > 250]
     assert len(backs) == 1, [(p.lo_mm, p.hi_mm) for p in backs]
     assert backs[0].hi_mm[2] - backs[0].lo_mm[2] > 1900
+    # the top lies over the sides: over a side's voxel box, a voxel wider than the side,
+    # the top's broad face carries more area than the side's own end face, yet the side
+    # ends under the top
+    sides = [p for p in prims.items if p.kind == "v" and p.hi_mm[2] - p.lo_mm[2] > 1900]
+    assert len(sides) == 2 and all(abs(p.hi_mm[2] - H) < 1.0 for p in sides), \
+        [(p.lo_mm, p.hi_mm) for p in sides]

@@ -698,10 +698,28 @@ def refine_box(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float 
     pitch = grid.pitch_mm
     lo = grid.to_mm(p.lo)
     hi = grid.to_mm(p.hi)
+    new_lo, new_hi, moved = _refine_faces(lo, hi, lambda k: _across(grid, p, k), planes, pitch,
+                                          window)
+    if moved.any():
+        # again over the footprint the faces found: the voxel box overhangs the part by up
+        # to a voxel, so over it a neighbour's broad face (a top over a side's end) carries
+        # more area than the part's own end face, which a tie would have let win
+        def found(k):
+            o = [j for j in range(3) if j != k]
+            a, b = new_lo[o] + 0.25 * pitch, new_hi[o] - 0.25 * pitch
+            return (a, b) if np.all(b > a) else (new_lo[o], new_hi[o])
+        new_lo, new_hi, moved = _refine_faces(lo, hi, found, planes, pitch, window)
+    _refine_edges(new_lo, new_hi, moved, planes, pitch)
+    return replace(p, lo_mm=tuple(float(v) for v in new_lo), hi_mm=tuple(float(v) for v in new_hi))
+
+
+def _refine_faces(lo, hi, footprint, planes: FacePlanes, pitch: float, window: float):
+    """refine_box's faces: (new lo, new hi, which faces moved), each axis's planes
+    looked up over ``footprint(k)``."""
     new_lo, new_hi = lo.copy(), hi.copy()
     moved = np.zeros((3, 2), dtype=bool)
     for k in range(3):
-        lo2, hi2 = _across(grid, p, k)
+        lo2, hi2 = footprint(k)
         got = _axis_planes(planes, k, lo[k], hi[k], lo2, hi2, pitch, window, 1)
         if got[0] is None or got[1] is None:
             flipped = _axis_planes(planes, k, lo[k], hi[k], lo2, hi2, pitch, window, -1)
@@ -718,8 +736,7 @@ def refine_box(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float 
         if new_hi[k] < new_lo[k]:
             new_lo[k], new_hi[k] = lo[k], hi[k]
             moved[k] = False
-    _refine_edges(new_lo, new_hi, moved, planes, pitch)
-    return replace(p, lo_mm=tuple(float(v) for v in new_lo), hi_mm=tuple(float(v) for v in new_hi))
+    return new_lo, new_hi, moved
 
 
 OWN_TIE = 0.75  # planes within this share of the best footprint area are alike (a round end: pi/4)

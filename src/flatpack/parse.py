@@ -771,9 +771,10 @@ class Tracer:
             ax = {"left": 0, "right": 0, "front": 1, "back": 1, "below": 2, "above": 2}[side]
             node = a[0]
             # a twin beside it, as far out (two doors standing open, or one of them already
-            # reduced to a front), does not hide it
+            # reduced to a front), does not hide it; a horizontal panel level with it does
+            # (a divider flush with the shelves is no door standing open)
             others = [n for n in st.nodes.values() if n.nid != node.nid and not n.generated
-                      and not g.level(n, node, ax)]
+                      and (not g.level(n, node, ax) or n.sym == "h")]
             if not others:
                 return False
             if side in ("left", "front", "below"):
