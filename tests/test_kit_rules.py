@@ -306,3 +306,18 @@ def test_a_door_with_its_handle_in_the_middle_is_hinged_on_a_wall_it_touches(tmp
     for d in doors:
         assert any(c.type.startswith("hinge") and d in c.parts for c in kit.connectors), d
     assert check(kit)["ok"]
+
+
+@pytest.mark.parametrize("name", ["alve", "wardrobe"])
+def test_fronts_go_on_after_the_carcass_its_shelves_and_back(example_kits, name):
+    # the derivation may reach the doors before a shelf, a rail or the back; a workshop
+    # squares the carcass with its back and hangs the fronts last
+    _, kit, _ = example_kits[name]
+    names = {p.id: p.name for p in kit.parts}
+    fronts = {"door", "drawer", "handle", "slide", "drawer-side", "drawer-back", "drawer-bottom"}
+    is_front = [all(names[pid] in fronts for pid in s.parts) for s in kit.steps]
+    assert any(is_front) and not all(is_front)
+    first = is_front.index(True)
+    assert all(is_front[first:]), [(s.title, f) for s, f in zip(kit.steps, is_front)]
+    back = next(i for i, s in enumerate(kit.steps) if any(names[p] == "back" for p in s.parts))
+    assert back < first

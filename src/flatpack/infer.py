@@ -1372,7 +1372,21 @@ def _steps(parse, drafts: list[Draft]) -> list[list[str]]:
     if extra:
         steps.append(extra)
     by = {d.key: d for d in drafts}
-    return [sub for s in steps for sub in _split_fronts(s, by)]
+    split = [sub for s in steps for sub in _split_fronts(s, by)]
+    # the fronts go on last, as a workshop fits them: the derivation may reach the doors
+    # before a shelf, a rail or the back inside the carcass, which the back squares and
+    # which open doors would be in the way of
+    fronts = [s for s in split if all(_fitted_from_front(by[k], by) for k in s)]
+    return [s for s in split if s not in fronts] + fronts
+
+
+FROM_FRONT = ("door", "drawer", "handle", "slide")  # fitted from the front of the piece
+
+
+def _fitted_from_front(d: Draft, by: dict) -> bool:
+    """A front, its handle, a slide, or a part of a drawer's box."""
+    parent = by.get(d.parent) if d.parent else None
+    return d.name in FROM_FRONT or (parent is not None and parent.name == "drawer")
 
 
 def _split_fronts(step: list[str], by: dict) -> list[list[str]]:

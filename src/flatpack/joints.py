@@ -27,7 +27,7 @@ from .catalog import CATALOG_DIR
 from .config import Config
 from .constants import TOL
 from .errors import InputError
-from .infer import WALLS, Draft, SizedKit, rule_for
+from .infer import FROM_FRONT, WALLS, Draft, SizedKit, rule_for
 from .kitmodel import (
     FACE_AXIS,
     Connector,
@@ -714,9 +714,6 @@ def _title(names: dict, first: bool) -> str:
     words = ", ".join((_plural(n) if count > 1 else n).replace("-", " ")
                       for n, count in names.items())
     return f"Assemble the {words}" if first else f"Add the {words}"
-
-
-FROM_FRONT = ("door", "drawer", "handle", "slide")  # fitted from the front of the piece
 
 
 def _direction(ds: list[Draft], centre) -> tuple[float, float, float]:
