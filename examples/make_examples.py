@@ -145,18 +145,24 @@ def alve(W=800.0, D_carcass=400.0, H=1800.0, T=18.0, base=50.0, front_t=18.0, ha
         up="y", front="z", offset=(150.0, 0.0, 225.0), parts=tuple(parts))
 
 
+def plinth_carcass(W, H, T, y0, y1, base) -> list[Part]:
+    """Sides to the floor, a bottom raised ``base`` mm on a front plinth rail between them,
+    and a top between them; the carcass runs from y0 (front) to y1 (back)."""
+    xi = W / 2 - T
+    side = box("side", "side-left", (-W / 2, y0, 0), (-xi, y1, H))
+    return [side, mirror_x(side, "side-right"),
+            box("bottom", "bottom", (-xi, y0, base), (xi, y1, base + T)),
+            box("top", "top", (-xi, y0, H - T), (xi, y1, H)),
+            box("plinth", "plinth", (-xi, y0, 0), (xi, y0 + T, base))]
+
+
 def billy(W=800.0, D=280.0, H=2020.0, T=18.0, back_t=3.0, plinth_h=60.0, shelves=5,
           shelf_d=260.0) -> Model:
     """A BILLY-like bookcase: sides to the floor, the bottom raised on a front plinth rail,
     five shelves (the middle one fixed and full depth), a 3 mm back nailed on behind."""
     y0, y1 = -D / 2, D / 2 - back_t  # carcass depth; the back behind it
     xi = W / 2 - T
-    parts = []
-    side = box("side", "side-left", (-W / 2, y0, 0), (-xi, y1, H))
-    parts += [side, mirror_x(side, "side-right")]
-    parts.append(box("bottom", "bottom", (-xi, y0, plinth_h), (xi, y1, plinth_h + T)))
-    parts.append(box("top", "top", (-xi, y0, H - T), (xi, y1, H)))
-    parts.append(box("plinth", "plinth", (-xi, y0, 0), (xi, y0 + T, plinth_h)))
+    parts = plinth_carcass(W, H, T, y0, y1, plinth_h)
     z_lo, z_hi = plinth_h + T, H - T
     room = math.floor((z_hi - z_lo - shelves * T) / (shelves + 1))
     fixed = (shelves + 1) // 2
@@ -291,12 +297,7 @@ def wardrobe(W=1000.0, D=580.0, H=2010.0, T=18.0, base=60.0, back_t=3.0, shelf_g
     y1 = y_back - back_t  # the carcass's back plane; the back behind it
     y0 = y_back - D  # the carcass's front plane; doors and handles stand before it
     xi = W / 2 - T
-    parts = []
-    side = box("side", "side-left", (-W / 2, y0, 0), (-xi, y1, H))
-    parts += [side, mirror_x(side, "side-right")]
-    parts.append(box("bottom", "bottom", (-xi, y0, base), (xi, y1, base + T)))
-    parts.append(box("top", "top", (-xi, y0, H - T), (xi, y1, H)))
-    parts.append(box("plinth", "plinth", (-xi, y0, 0), (xi, y0 + T, base)))
+    parts = plinth_carcass(W, H, T, y0, y1, base)
     z_shelf = H - T - shelf_gap - T
     parts.append(box("shelf", "shelf-hat", (-xi, y0, z_shelf), (xi, y1, z_shelf + T)))
     yc = (y0 + y1) / 2

@@ -454,7 +454,8 @@ def drop_contained(items: list, filled: np.ndarray, share: float = CONTAINED_SHA
     hold each other the larger stays; handles are kept (a handle recessed in a door is
     still hardware).  Only boxes at least HOLDER_FILL full hold anything: a sparse box
     is a poor token, and the pieces inside it may be the real parts.  Discs and
-    cylinders hold only what their round shape holds, so they hold nothing here.  Returns (items kept, how many were dropped)."""
+    cylinders hold only what their round shape holds, so they hold nothing here.
+    Returns (items kept, how many were dropped)."""
     kept = list(items)
     for p in sorted(items, key=lambda q: (q.voxels, q.id)):
         if p.kind == "handle":
@@ -704,11 +705,9 @@ def refine_box(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float 
         # again over the footprint the faces found: the voxel box overhangs the part by up
         # to a voxel, so over it a neighbour's broad face (a top over a side's end) carries
         # more area than the part's own end face, which a tie would have let win
-        def found(k):
-            o = [j for j in range(3) if j != k]
-            a, b = new_lo[o] + 0.25 * pitch, new_hi[o] - 0.25 * pitch
-            return (a, b) if np.all(b > a) else (new_lo[o], new_hi[o])
-        new_lo, new_hi, moved = _refine_faces(lo, hi, found, planes, pitch, window)
+        first_lo, first_hi = new_lo, new_hi
+        new_lo, new_hi, moved = _refine_faces(
+            lo, hi, lambda k: _footprint(first_lo, first_hi, k, pitch), planes, pitch, window)
     _refine_edges(new_lo, new_hi, moved, planes, pitch)
     return replace(p, lo_mm=tuple(float(v) for v in new_lo), hi_mm=tuple(float(v) for v in new_hi))
 
@@ -951,13 +950,18 @@ def split_at_seams(items: list, grid: VoxelGrid, samples, share: float = 0.6,
     return out
 
 
-def _across(grid: VoxelGrid, p: Primitive, k: int):
-    """The footprint of a primitive's box across axis k (mm), a quarter voxel in from its
-    edges, as refine_box takes it."""
+def _footprint(lo, hi, k: int, pitch: float):
+    """The footprint of a box (mm) across axis k, a quarter voxel in from its edges, as
+    refine_box takes it."""
     o = [j for j in range(3) if j != k]
-    lo, hi = grid.to_mm(p.lo)[o], grid.to_mm(p.hi)[o]
-    lo2, hi2 = lo + 0.25 * grid.pitch_mm, hi - 0.25 * grid.pitch_mm
+    lo, hi = np.asarray(lo)[o], np.asarray(hi)[o]
+    lo2, hi2 = lo + 0.25 * pitch, hi - 0.25 * pitch
     return (lo2, hi2) if np.all(hi2 > lo2) else (lo, hi)  # a sliver: its whole footprint
+
+
+def _across(grid: VoxelGrid, p: Primitive, k: int):
+    """The footprint of a primitive's voxel box across axis k (see _footprint)."""
+    return _footprint(grid.to_mm(p.lo), grid.to_mm(p.hi), k, grid.pitch_mm)
 
 
 def _layers_differ(filled: np.ndarray, a, b, t: int, by: int = 3) -> bool:
