@@ -612,6 +612,39 @@ def test_a_splayed_leg_is_described_by_segments_that_follow_it(splay):
     assert cov > plain_cov + 0.1, (cov, plain_cov)  # about 0.8 with the boxes alone
 
 
+def _prism_with_cap(kind: str) -> np.ndarray:
+    """A leg's voxels under one full layer of the top its box reaches into: a three-cornered
+    prism ("wedge") or two crossed diagonal plates ("x"), 24 voxels square, 40 high."""
+    n, h = 24, 40
+    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    section = j <= i if kind == "wedge" else (abs(i - j) <= 1) | (abs(i + j - (n - 1)) <= 1)
+    filled = np.zeros((n, n, h + 1), dtype=bool)
+    filled[:, :, :h] = section[:, :, None]
+    filled[:, :, h] = True
+    return filled
+
+
+@pytest.mark.parametrize("kind", ["wedge", "x"])
+def test_segments_cut_twice_through_a_layer_that_joins_every_slab(kind):
+    # One pass of slabs cannot part the piece: every slab's section meets the full layer,
+    # so each is one piece as large as the box.  A second pass across another axis does.
+    from flatpack.lex import MAX_BOXES, SHAPED_FILL, shape_segments
+    from flatpack.records import Primitive
+    filled = _prism_with_cap(kind)
+    box = filled.size
+    p = Primitive(id=1, kind="leg", lo=(0, 0, 0), hi=filled.shape, voxels=int(filled.sum()),
+                  fill=float(filled.sum()) / box)
+    assert p.fill < SHAPED_FILL
+    segs = shape_segments(p, filled).segments
+    assert segs and len(segs) <= MAX_BOXES
+    held = np.zeros_like(filled)
+    for lo, hi in segs:
+        held[tuple(slice(a, b) for a, b in zip(lo, hi))] = True
+    assert held[filled].all()  # every voxel of the piece lies in a segment
+    vol = int(held.sum())
+    assert vol < (p.fill + (1 - p.fill) * 0.3) * box, (vol / box, p.fill)
+
+
 def test_a_primitive_lying_inside_the_others_is_dropped_unless_they_are_mostly_air():
     from flatpack.lex import drop_contained
     from flatpack.records import Primitive

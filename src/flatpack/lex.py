@@ -376,39 +376,109 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
 SHAPED_KINDS = ("leg", "pole", "block")  # sticks and chunks; panels become sheet parts
 SHAPED_FILL = 0.8  # a box filled less than this may be a turned, splayed or bent piece
 SEGMENT_GAIN = 0.8  # segments are kept when they hold at most this share of the box
-MAX_SEGMENTS = 16
+MAX_SEGMENTS = 16  # slabs across a piece
+MAX_BOXES = 4 * MAX_SEGMENTS  # for one piece (a box shell cut twice): a shape, not its voxels
+MIN_COVERED = 64  # voxels of a box worth cutting into slabs
 
 
 def _slab_boxes(sub: np.ndarray, axis: int) -> list[tuple[list, list]]:
-    """Tight boxes of the filled voxels of ``sub`` in slabs across ``axis``, one per
-    connected piece of a slab's section (offsets inside ``sub``); a box the next slab
-    repeats grows through it."""
+    """Tight boxes of the filled voxels of ``sub`` in at most MAX_SEGMENTS slabs across
+    ``axis``, one per connected piece of a slab's section (offsets inside ``sub``)."""
     from scipy import ndimage
 
     n = sub.shape[axis]
     step = -(-n // MAX_SEGMENTS)
     moved = np.moveaxis(sub, axis, 0)
+    slabs = -(-n // step)
+    pad = np.zeros((slabs * step,) + moved.shape[1:], dtype=bool)
+    pad[:n] = moved
+    sections = pad.reshape((slabs, step) + moved.shape[1:]).any(axis=1)
+    plane = np.zeros((3, 3, 3), dtype=bool)
+    plane[1] = True  # pieces connect within a section, never from one slab to the next
+    labels, _ = ndimage.label(sections, structure=plane)
     other = [k for k in range(3) if k != axis]
     out: list[tuple[list, list]] = []
-    open_: dict = {}  # section extents -> index in out of the box ending at this slab
-    for a in range(0, n, step):
-        sec = moved[a:a + step].any(axis=0)
-        labels, _ = ndimage.label(sec, structure=np.ones((3, 3), dtype=bool))
-        grown: dict = {}
-        for rs, cs in ndimage.find_objects(labels):
-            key = (rs.start, rs.stop, cs.start, cs.stop)
-            if key in open_:
-                out[open_[key]][1][axis] = min(n, a + step)
-                grown[key] = open_[key]
-                continue
-            lo, hi = [0, 0, 0], [0, 0, 0]
-            lo[axis], hi[axis] = a, min(n, a + step)
-            lo[other[0]], hi[other[0]] = rs.start, rs.stop
-            lo[other[1]], hi[other[1]] = cs.start, cs.stop
-            grown[key] = len(out)
-            out.append((lo, hi))
-        open_ = grown
+    for ss, rs, cs in ndimage.find_objects(labels):
+        lo, hi = [0, 0, 0], [0, 0, 0]
+        lo[axis], hi[axis] = ss.start * step, min(n, ss.stop * step)
+        lo[other[0]], hi[other[0]] = rs.start, rs.stop
+        lo[other[1]], hi[other[1]] = cs.start, cs.stop
+        out.append((lo, hi))
     return out
+
+
+class _Runs:
+    """Boxes laid down in order along ``axis``; one that abuts the last with the same
+    extents across the axis grows it instead of adding a box."""
+
+    def __init__(self, axis: int):
+        self.axis, self.boxes, self._last = axis, [], {}
+        self._other = [k for k in range(3) if k != axis]
+
+    def add(self, lo: list, hi: list) -> None:
+        key = tuple((lo[k], hi[k]) for k in self._other)
+        j = self._last.get(key)
+        if j is not None and self.boxes[j][1][self.axis] == lo[self.axis]:
+            self.boxes[j][1][self.axis] = hi[self.axis]
+            return
+        self._last[key] = len(self.boxes)
+        self.boxes.append((list(lo), list(hi)))
+
+
+def _refined(crop: np.ndarray, slabs: list, axis: int, depth: int) -> list | None:
+    """The slab boxes of ``crop`` each covered again ``depth`` levels down, or None when
+    that takes over MAX_BOXES boxes."""
+    if depth <= 0:
+        return None
+    runs = _Runs(axis)
+    for b_lo, b_hi in slabs:
+        part = crop[tuple(slice(a, b) for a, b in zip(b_lo, b_hi))]
+        for r_lo, r_hi in _cover(part, depth, axis):
+            runs.add([r + b for r, b in zip(r_lo, b_lo)], [r + b for r, b in zip(r_hi, b_lo)])
+        if len(runs.boxes) > MAX_BOXES:
+            return None
+    return runs.boxes
+
+
+def _cover(sub: np.ndarray, depth: int, skip: int = -1) -> list[tuple[list, list]]:
+    """Boxes covering the filled voxels of ``sub`` with the least volume found in at
+    most MAX_BOXES boxes: its tight box, or the slab boxes across one axis (not
+    ``skip``), each covered again ``depth - 1`` levels down while still sparse (offsets
+    inside ``sub``).  Slabbing twice follows what one pass cannot: a sparse piece joined
+    across every slab by one full layer (the underside of the top a leg's box reaches
+    into), or an X of two frames whose every level is one piece."""
+    idx = [np.flatnonzero(sub.any(axis=tuple(k for k in range(3) if k != a))) for a in range(3)]
+    if not len(idx[0]):
+        return []
+    lo = [int(i[0]) for i in idx]
+    hi = [int(i[-1]) + 1 for i in idx]
+    crop = sub[tuple(slice(a, b) for a, b in zip(lo, hi))]
+    best = [(list(lo), list(hi))]
+    best_vol = float(crop.size)
+    if depth <= 0 or crop.size < MIN_COVERED or crop.sum() >= SHAPED_FILL * crop.size:
+        return best
+    for axis in range(3):
+        if crop.shape[axis] < 3 or axis == skip:
+            continue
+        slabs = _slab_boxes(crop, axis)
+        if len(slabs) < 2:
+            continue
+        slabs.sort(key=lambda b: b[0][axis])
+        plain = _Runs(axis)
+        for b_lo, b_hi in slabs:
+            plain.add(b_lo, b_hi)
+        for boxes in (_refined(crop, slabs, axis, depth - 1), plain.boxes):
+            if boxes is None:
+                continue
+            vol = float(sum(np.prod(np.subtract(b_hi, b_lo)) for b_lo, b_hi in boxes))
+            if vol < best_vol and len(boxes) <= MAX_BOXES:
+                best = [([a + o for a, o in zip(b_lo, lo)], [b + o for b, o in zip(b_hi, lo)])
+                        for b_lo, b_hi in boxes]
+                best_vol = vol
+    return best
+
+
+SEGMENT_DEPTH = 2  # slab passes: one follows a turned or splayed leg, two a jointed frame
 
 
 def shape_segments(p: Primitive, filled: np.ndarray) -> Primitive:
@@ -417,26 +487,20 @@ def shape_segments(p: Primitive, filled: np.ndarray) -> Primitive:
     A turned leg narrows between its bulges, a splayed leg runs across its box on the
     slant, a bent leg turns inside it: the box is mostly air and its faces lie far from
     the surface.  Slabs across the axis that makes their boxes smallest follow the
-    piece; they are kept when they hold at most SEGMENT_GAIN of the box.
+    piece (see ``_cover``); they are kept when they hold at most SEGMENT_GAIN of the box.
     """
     if p.kind not in SHAPED_KINDS or p.fill >= SHAPED_FILL:
         return p
     sub = filled[tuple(slice(a, b) for a, b in zip(p.lo, p.hi))]
     if not sub.any():
         return p
-    best, best_vol = None, SEGMENT_GAIN * float(sub.size)
-    for axis in range(3):
-        if sub.shape[axis] < 3:
-            continue
-        boxes = _slab_boxes(sub, axis)
-        vol = float(sum(np.prod(np.subtract(hi, lo)) for lo, hi in boxes))
-        if vol < best_vol and len(boxes) > 1:
-            best, best_vol = boxes, vol
-    if best is None:
+    boxes = _cover(sub, SEGMENT_DEPTH)
+    vol = float(sum(np.prod(np.subtract(hi, lo)) for lo, hi in boxes))
+    if len(boxes) < 2 or vol > SEGMENT_GAIN * float(sub.size):
         return p
     base = np.asarray(p.lo)
     segs = tuple((tuple(int(v) for v in base + lo), tuple(int(v) for v in base + hi))
-                 for lo, hi in best)
+                 for lo, hi in boxes)
     return replace(p, segments=segs)
 
 
