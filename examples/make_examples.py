@@ -37,7 +37,8 @@ CABINET_ROLES = {
 }
 TABLE_ROLES = {
     "tabletop": "top", "leg": "leg", "apron": "apron", "foot": "ph", "stretcher": "stretcher",
-    "side": "vs", "modesty": "modesty", "shelf": "shelf",
+    "side": "vs", "modesty": "modesty", "shelf": "shelf", "case-side": "cw", "bottom": "shelf",
+    "back": "hd", "drawer": "hf", "handle": "knob",
 }
 AXES = {"x": 0, "y": 1, "z": 2}
 
@@ -282,6 +283,45 @@ def desk_panels(W=1400.0, D=650.0, H=730.0, top_t=25.0, side_t=18.0, side_setbac
         up="z", front="-y", offset=(3200.0, 1850.0, -365.0), parts=tuple(parts))
 
 
+def desk_pedestal(W=1550.0, D=650.0, H=740.0, top_t=25.0, T=18.0, back_t=3.0, ped_w=420.0,
+                  base=60.0, drawers=3, gap=3.0, modesty_h=300.0, modesty_inset=40.0,
+                  handle_l=128.0, handle_w=12.0, handle_d=25.0) -> Model:
+    """A desk on a side panel and a drawer pedestal: the pedestal's inner wall stands on the
+    floor beside the knee space, its outer wall is the desk's right side; a bottom raised
+    ``base`` mm between the two walls, a thin back laid over their back edges, and a stack
+    of overlay drawer fronts over the walls' front edges, a bar handle on each.  A modesty panel closes the
+    knee space near the back."""
+    zt = H - top_t
+    y_back = (D + T + handle_d) / 2  # centred on y = 0 with the fronts and handles
+    y0 = y_back - D  # the carcass front; the drawer fronts and handles stand before it
+    parts = [box("tabletop", "tabletop", (-W / 2, y0, zt), (W / 2, y_back, H))]
+    parts.append(box("side", "side-left", (-W / 2, y0, 0), (-W / 2 + T, y_back, zt)))
+    x0, x1 = W / 2 - ped_w, W / 2  # the pedestal, outer faces of its walls
+    y1 = y_back - back_t  # the walls' back edges; the back lies behind them
+    parts += [box("case-side", "case-side", (x0, y0, 0), (x0 + T, y1, zt)),
+              box("side", "side-right", (x1 - T, y0, 0), (x1, y1, zt)),
+              box("bottom", "bottom", (x0 + T, y0, base), (x1 - T, y1, base + T)),
+              box("back", "back", (x0, y1, base), (x1, y_back, zt))]
+    ym = y_back - modesty_inset
+    parts.append(box("modesty", "modesty", (-W / 2 + T, ym - T, zt - modesty_h), (x0, ym, zt)))
+    h = (zt - base - (drawers - 1) * gap) / drawers
+    xc = (x0 + x1) / 2
+    for i in range(drawers):
+        a = base + i * (h + gap)
+        parts.append(box("drawer", f"drawer-{i + 1}", (x0 + gap / 2, y0 - T, a),
+                         (x1 - gap / 2, y0, a + h)))
+        zc = a + h / 2
+        parts.append(box("handle", f"handle-{i + 1}", (xc - handle_l / 2, y0 - T - handle_d,
+                         zc - handle_w / 2), (xc + handle_l / 2, y0 - T, zc + handle_w / 2)))
+    return Model(
+        "desk-pedestal", "table",
+        "desk on a side panel and a three-drawer pedestal standing on the floor",
+        ("1550 x 650 x 740: HEMNES desk 155x65 cm, height 740 (ikea_products.csv)",
+         "a desk pedestal is a carcass of its own (rules.md section 7: 609 mm pedestals); "
+         "its width, drawers and back are tool choices"),
+        up="y", front="x", offset=(0.0, 0.0, 500.0), parts=tuple(parts))
+
+
 def wardrobe(W=1000.0, D=580.0, H=2010.0, T=18.0, base=60.0, back_t=3.0, shelf_gap=280.0,
              rail_d=30.0, rail_drop=60.0, gap=3.0, handle_l=196.0, handle_w=12.0,
              handle_d=30.0) -> Model:
@@ -324,7 +364,7 @@ def wardrobe(W=1000.0, D=580.0, H=2010.0, T=18.0, base=60.0, back_t=3.0, shelf_g
 
 def models() -> list[Model]:
     return [alve(), billy(), cabinet_wheels(), table_4legs(), trestle_table(), desk_panels(),
-            wardrobe()]
+            wardrobe(), desk_pedestal()]
 
 
 # ---------------------------------------------------------------------------- frames

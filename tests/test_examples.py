@@ -13,13 +13,15 @@ import pytest
 import trimesh
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-NAMES = ["alve", "billy", "cabinet-wheels", "table-4legs", "trestle-table", "desk-panels", "wardrobe"]
+NAMES = ["alve", "billy", "cabinet-wheels", "table-4legs", "trestle-table", "desk-panels", "wardrobe",
+         "desk-pedestal"]
 ROLES = {
     "cabinet": {"side": "v", "top": "ht", "bottom": "hb", "shelf": "ha", "divider": "v",
                 "back": "k", "door": "fdoor", "drawer": "fdrawer", "handle": "fhandle",
                 "leg": "leg", "wheel": "wheel", "plinth": "plinth", "rail": "rail"},
     "table": {"tabletop": "top", "leg": "leg", "apron": "apron", "foot": "ph",
-              "stretcher": "stretcher", "side": "vs", "modesty": "modesty", "shelf": "shelf"},
+              "stretcher": "stretcher", "side": "vs", "modesty": "modesty", "shelf": "shelf",
+              "case-side": "cw", "bottom": "shelf", "back": "hd", "drawer": "hf", "handle": "knob"},
 }
 TOL_MM = 1e-3
 CONTACT_MM = 0.1
