@@ -903,14 +903,20 @@ def _best_seam(samples, lo, hi, t, others, pitch: float, slack: float, share: fl
             continue
         pos = sub[:, u]
         bins = np.round((pos - lo[u]) / (0.5 * pitch)).astype(int)
-        sums = np.bincount(bins - bins.min(), weights=wts[idx])
+        rel = bins - bins.min()
+        w_in = wts[idx]
+        raw = np.bincount(rel, weights=w_in)
         # a window of three bins (1.5 voxels): the end faces of two parts with a gap
         # between them (two doors hung 2 to 5 mm apart) are one seam
-        sums = sums + np.append(sums[1:], 0.0) + np.append(sums[2:], [0.0, 0.0])
-        for off in np.argsort(-sums):
-            x = lo[u] + (off + bins.min() + 0.5) * 0.5 * pitch
+        pad = np.concatenate([raw, [0.0, 0.0]])
+        sums = raw + pad[1:len(raw) + 1] + pad[2:len(raw) + 2]
+        for off in np.argsort(-sums, kind="stable"):
             if sums[off] < share * cross:
                 break
+            # the seam's place: the mean of the faces in the window, so that the voxel
+            # holding a gap goes to the part filling most of it
+            win = (rel >= off) & (rel <= off + 2)
+            x = float(np.average(pos[win], weights=w_in[win]))
             # the panel's own ends (across the thickness, its own broad faces, which
             # lie within a voxel of the box: a panel on a block may be under two thick)
             end = 1.25 * pitch if u == t else 2.5 * pitch
