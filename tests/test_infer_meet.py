@@ -353,3 +353,33 @@ def test_a_surface_top_over_a_surface_board_rests_on_it():
     fit([top, board, shelf], joints, pitch=4.9, diags=[])
     assert abs(top.lo[2] - board.hi[2]) < 0.01
     assert top.size[2] == 25.0 and board.size[2] == 18.0
+
+
+def test_a_bottom_longer_than_a_sheet_is_cut_on_the_dividers_that_stand_on_it():
+    # a grid bookcase 3 m wide: its bottom runs on under three dividers; it is made of two
+    # pieces meeting along the far face of a divider, which stands wholly on the first
+    from flatpack.config import load_config
+    from flatpack.infer import split_oversize
+    config = load_config()
+    mat = config.stock["carcass"]
+    T = 18.0
+    bottom = box("p1", "bottom", (0, 0, 0), (3000, 400, T), material=mat, thin_axis=2)
+    divs = [box(f"p{i}", "divider", (x, 0, T), (x + T, 400, 700), material=mat, thin_axis=0)
+            for i, x in enumerate((741.0, 1491.0, 2241.0), start=2)]
+    joints = [Joint(d.key, "p1", 2, 1, "parse") for d in divs]
+    drafts, diags = [bottom] + divs, []
+    split_oversize(drafts, joints, config, tol=10.0, diags=diags)
+    pieces = sorted((d for d in drafts if d.name == "bottom"), key=lambda d: d.lo[0])
+    sheet = max(config.material(mat).sheet_mm)
+    assert len(pieces) == 2 and all(p.size[0] <= sheet for p in pieces)
+    cut = pieces[0].hi[0]
+    assert cut == divs[2].hi[0] and pieces[1].lo[0] == cut  # the furthest divider that fits
+    assert [d["code"] for d in diags] == ["I130"]
+    # every divider is joined to the one piece it stands on, none along an edge
+    on = {(j.a, j.b) for j in joints}
+    assert on == {("p2", pieces[0].key), ("p3", pieces[0].key), ("p4", pieces[0].key)}
+    # with no divider to meet on, the bottom stays whole (verify reports it)
+    lone = box("p1", "bottom", (0, 0, 0), (3000, 400, T), material=mat, thin_axis=2)
+    drafts = [lone]
+    split_oversize(drafts, [], config, tol=10.0, diags=[])
+    assert drafts == [lone]

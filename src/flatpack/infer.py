@@ -1180,16 +1180,23 @@ def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
         front.evidence.append(f"drawer box of {len(made)} parts generated behind it")
 
 
-SPLITTABLE = ("back", "hutch-back", "drawer-bottom", "modesty")
+# parts that may be made in pieces anywhere (at a carrier where one is near): the back
+# and the plinth's boards are hidden, their joints carried by the carcass over them
+SPLITTABLE = ("back", "hutch-back", "drawer-bottom", "modesty", "plinth")
+# carcass panels that may be made in pieces only where a divider (or a shelf, for a cut
+# across z) meets them: the joint then lies under the part that carries both pieces
+ON_CARRIER = ("bottom", "top", "fixed-shelf", "shelf", "hutch-top", "hutch-shelf")
 
 
 def split_oversize(drafts: list[Draft], joints: list[Joint], config: Config, tol: float,
                    diags: list) -> None:
     """A back larger than a sheet is made of pieces that meet on a divider or a shelf
-    (IKEA's tall backs come in two); other parts too large stay an error (verify)."""
+    (IKEA's tall backs come in two); a bottom, top or shelf running on over dividers
+    (a wide grid bookcase) is made of pieces meeting on dividers.  Other parts too
+    large stay an error (verify)."""
     g = max([int(d.key[1:]) for d in drafts if d.key.startswith("g")] + [0]) + 1
     for d in list(drafts):
-        if d.name not in SPLITTABLE or d.supply != "sheet":
+        if d.name not in SPLITTABLE + ON_CARRIER or d.supply != "sheet":
             continue
         mat = config.materials[d.material]
         sL, sW = mat.sheet_mm
@@ -1199,6 +1206,19 @@ def split_oversize(drafts: list[Draft], joints: list[Joint], config: Config, tol
         def fits(a, b, sL=sL, sW=sW):
             return (max(a, b) <= sL + SHEET_EPS) and (min(a, b) <= sW + SHEET_EPS)
         if fits(*dims.values()):
+            continue
+        if d.name in ON_CARRIER:
+            cut = _carrier_cuts(d, drafts, plane, dims, fits, tol)
+            if cut is None:
+                continue
+            k, cuts = cut
+            n = len(cuts) + 1
+            edges = [float(d.lo[k])] + cuts + [float(d.hi[k])]
+            pieces, g = _split_draft(d, k, edges, drafts, joints, g, tol,
+                                     f"{sL:.0f} x {sW:.0f} mm", on_faces=True)
+            _diag(diags, "I130", f"the {d.name} is made of {n} pieces meeting on the parts "
+                                 f"that carry it, to fit the {mat.name} sheets",
+                  [e.key for e in pieces])
             continue
         best = None
         for k in plane:
@@ -1222,29 +1242,72 @@ def split_oversize(drafts: list[Draft], joints: list[Joint], config: Config, tol
             c = near.centre[k] if near is not None and abs(near.centre[k] - want) < dims[k] / (2 * n) else want
             cuts.append(float(c))
         edges = [float(d.lo[k])] + sorted(cuts) + [float(d.hi[k])]
-        pieces = []
-        for i, (a, b) in enumerate(zip(edges, edges[1:])):
-            e = replace(d, key=d.key if i == 0 else f"g{g}", lo=d.lo.copy(), hi=d.hi.copy(),
-                        evidence=list(d.evidence), qualifier=f"{i + 1}of{n}")
-            if i:
-                g += 1
-            e.lo[k], e.hi[k] = a, b
-            e.evidence.append(f"piece {i + 1} of {n}: the {d.name} is larger than a "
-                              f"{sL:.0f} x {sW:.0f} mm sheet")
-            pieces.append(e)
-        drafts.remove(d)
-        drafts.extend(pieces)
-        old = [j for j in joints if d.key in (j.a, j.b)]
-        for j in old:
-            joints.remove(j)
-            for e in pieces:
-                other = j.b if j.a == d.key else j.a
-                o = by_key(drafts, other)
-                if _touch(e, o, tol) and np.all(np.minimum(e.hi, o.hi) - np.maximum(e.lo, o.lo) > -tol):
-                    joints.append(Joint(e.key if j.a == d.key else j.a,
-                                        e.key if j.b == d.key else j.b, j.axis, j.side, j.source))
+        pieces, g = _split_draft(d, k, edges, drafts, joints, g, tol, f"{sL:.0f} x {sW:.0f} mm")
         _diag(diags, "I130", f"the {d.name} is made of {n} pieces to fit the "
                              f"{mat.name} sheets", [e.key for e in pieces])
+
+
+def _carrier_cuts(d: Draft, drafts: list[Draft], plane: list, dims: dict, fits, tol: float):
+    """Where a carcass panel too large for a sheet can be made in pieces: (axis, cuts),
+    or None.  A carrier is a sheet part standing across the panel along the cut,
+    touching it, well inside its ends (a divider on a bottom, under a top); each cut runs
+    along a carrier's far face, so that the carrier stands wholly on the piece before
+    it and its joint and holes stay whole.  The fewest carriers that leave every piece
+    within a sheet are taken, each as far on as the sheet allows."""
+    for k in sorted(plane, key=lambda j: -dims[j]):
+        other = [j for j in plane if j != k][0]
+        faces = sorted(float(e.hi[k]) for e in drafts
+                       if e is not d and e.supply == "sheet" and e.thin_axis == k
+                       and d.lo[k] + tol < e.centre[k] < d.hi[k] - tol and _touch(e, d, tol))
+        cuts: list[float] = []
+        start = float(d.lo[k])
+        while not fits(float(d.hi[k]) - start, dims[other]):
+            reach = [c for c in faces if c > start + tol and fits(c - start, dims[other])]
+            if not reach:
+                break
+            cuts.append(reach[-1])
+            start = reach[-1]
+        else:
+            if cuts:
+                return k, cuts
+    return None
+
+
+EDGE_MM = 1.0  # two parts overlapping less than this across their joint meet only along an edge
+
+
+def _split_draft(d: Draft, k: int, edges: list, drafts: list[Draft], joints: list[Joint],
+                 g: int, tol: float, sheet: str, on_faces: bool = False) -> tuple[list[Draft], int]:
+    """Replace ``d`` by its pieces between ``edges`` along ``k`` (the first keeps its key,
+    the others are g<g>, g<g+1>...), each joined to what it touches of d's partners.
+    Returns the pieces and the next free g number."""
+    n = len(edges) - 1
+    pieces = []
+    for i, (a, b) in enumerate(zip(edges, edges[1:])):
+        e = replace(d, key=d.key if i == 0 else f"g{g}", lo=d.lo.copy(), hi=d.hi.copy(),
+                    evidence=list(d.evidence), qualifier=f"{i + 1}of{n}")
+        if i:
+            g += 1
+        e.lo[k], e.hi[k] = a, b
+        e.evidence.append(f"piece {i + 1} of {n}: the {d.name} is larger than a {sheet} sheet")
+        pieces.append(e)
+    drafts.remove(d)
+    drafts.extend(pieces)
+    old = [j for j in joints if d.key in (j.a, j.b)]
+    for j in old:
+        joints.remove(j)
+        for e in pieces:
+            other = j.b if j.a == d.key else j.a
+            o = by_key(drafts, other)
+            # where the cuts run along carriers' faces, a piece meeting a carrier only
+            # along its edge is not joined to it: a face to face contact overlaps across
+            # the joint's axis
+            over = np.minimum(e.hi, o.hi) - np.maximum(e.lo, o.lo)
+            least = EDGE_MM if on_faces else -tol
+            if _touch(e, o, tol) and all(over[a] > least for a in range(3) if a != j.axis):
+                joints.append(Joint(e.key if j.a == d.key else j.a,
+                                    e.key if j.b == d.key else j.b, j.axis, j.side, j.source))
+    return pieces, g
 
 
 # ---------------------------------------------------------------- verification
