@@ -455,7 +455,8 @@ def _cover(sub: np.ndarray, depth: int, skip: int = -1) -> list[tuple[list, list
     crop = sub[tuple(slice(a, b) for a, b in zip(lo, hi))]
     best = [(list(lo), list(hi))]
     best_vol = float(crop.size)
-    if depth <= 0 or crop.size < MIN_COVERED or crop.sum() >= SHAPED_FILL * crop.size:
+    n_filled = int(crop.sum())
+    if depth <= 0 or crop.size < MIN_COVERED or n_filled >= SHAPED_FILL * crop.size:
         return best
     for axis in range(3):
         if crop.shape[axis] < 3 or axis == skip:
@@ -467,7 +468,10 @@ def _cover(sub: np.ndarray, depth: int, skip: int = -1) -> list[tuple[list, list
         plain = _Runs(axis)
         for b_lo, b_hi in slabs:
             plain.add(b_lo, b_hi)
-        for boxes in (_refined(crop, slabs, axis, depth - 1), plain.boxes):
+        plain_vol = float(sum(np.prod(np.subtract(b_hi, b_lo)) for b_lo, b_hi in plain.boxes))
+        # slab boxes already mostly full leave a second pass little to gain
+        again = depth > 1 and plain_vol * SHAPED_FILL > n_filled
+        for boxes in ((_refined(crop, slabs, axis, depth - 1) if again else None), plain.boxes):
             if boxes is None:
                 continue
             vol = float(sum(np.prod(np.subtract(b_hi, b_lo)) for b_lo, b_hi in boxes))
@@ -719,18 +723,23 @@ class FacePlanes:
             for sign in (1, -1):
                 sel = (norm > 0) & (sign * n[:, k] > 0.95 * norm)
                 t = tri[sel]
-                self.by[(k, sign)] = (t[:, :, k].mean(axis=1), t[:, :, o],
-                                      t[:, :, o].min(axis=1), t[:, :, o].max(axis=1),
-                                      norm[sel] / 2)
+                c = t[:, :, k].mean(axis=1)
+                order = np.argsort(c, kind="stable")
+                self.by[(k, sign)] = (c, t[:, :, o], t[:, :, o].min(axis=1),
+                                      t[:, :, o].max(axis=1), norm[sel] / 2, order, c[order])
 
     def area_by_plane(self, k, sign, face, window, lo2, hi2, own: dict | None = None) -> dict:
         """Area of the triangles on each plane near ``face`` clipped to the rectangle
         lo2..hi2; ``own`` (when given) gets, per plane, the area of the triangles lying
         wholly inside the rectangle grown by ``window`` (a part's own face, not one of a
         larger part running on past it)."""
-        c, t2, bmin, bmax, area = self.by[(k, sign)]
-        sel = (np.abs(c - face) <= window) & np.all(bmax > lo2, axis=1) & np.all(bmin < hi2, axis=1)
-        idx = np.flatnonzero(sel)[:2000]
+        c, t2, bmin, bmax, area, order, c_sorted = self.by[(k, sign)]
+        # the triangles near the plane, found in the sorted plane coordinates
+        near = order[np.searchsorted(c_sorted, face - window, side="left"):
+                     np.searchsorted(c_sorted, face + window, side="right")]
+        near = np.sort(near[np.abs(c[near] - face) <= window])
+        sel = np.all(bmax[near] > lo2, axis=1) & np.all(bmin[near] < hi2, axis=1)
+        idx = near[sel][:2000]
         # a triangle wholly inside the rectangle needs no clipping
         whole = np.all(bmin[idx] >= lo2, axis=1) & np.all(bmax[idx] <= hi2, axis=1)
         a = area[idx].copy()
@@ -853,7 +862,7 @@ def _refine_edges(lo, hi, moved, planes: FacePlanes, pitch: float) -> None:
     t = int(np.argmin(hi - lo))
     o = [j for j in range(3) if j != t]
     for sign in (1, -1):
-        c, _, bmin, bmax, area = planes.by[(t, sign)]
+        c, _, bmin, bmax, area = planes.by[(t, sign)][:5]
         sel = ((c >= lo[t] - 0.5 * pitch) & (c <= hi[t] + 0.5 * pitch)
                & np.all(bmax > lo[o], axis=1) & np.all(bmin < hi[o], axis=1))
         if not sel.any():
@@ -1417,7 +1426,7 @@ def _plane_cover(planes, u: int, plane: float, lo_mm, hi_mm, pitch: float,
     lo2 = np.array([lo_mm[o[0]], lo_mm[o[1]]])
     hi2 = np.array([hi_mm[o[0]], hi_mm[o[1]]])
     for sign in (1, -1):
-        c, t2, bmin, bmax, _ = planes.by[(u, sign)]
+        c, t2, bmin, bmax, _ = planes.by[(u, sign)][:5]
         sel = (np.abs(c - plane) <= 0.4 * pitch) & np.all(bmax > lo2, axis=1) & np.all(bmin < hi2, axis=1)
         for i in np.flatnonzero(sel)[:4000]:
             tri = t2[i]
