@@ -776,6 +776,8 @@ def test_parser_stops_at_its_time_limit():
     r = parse(A, "cabinet", grammars=[g], time_limit_s=0.3)
     assert time.perf_counter() - t0 < 5
     assert not r.ok and "search limit reached" in r.reason, r.reason
+    # and what it came nearest to: the primitives still left at best
+    assert r.unmatched and f"at best {len(r.unmatched)} primitive(s) left unmatched: P" in r.reason
 
 
 def test_faces_wound_at_random_are_turned_to_match_their_neighbours():

@@ -40,6 +40,9 @@ def test_failures_say_which_primitives_were_left(dataset_kits):
             # either the primitives no rule could take, by number, or the search limit
             if "limit" in p.reason:
                 assert "search limit reached" in err.message, (name, err.message)
+                if p.unmatched:  # and what the search came nearest to
+                    assert f"at best {len(p.unmatched)} primitive(s) left unmatched" in \
+                        err.message, (name, err.message)
             else:
                 if p.unmatched:
                     assert f"{len(p.unmatched)} primitive(s) left unmatched" in err.message, \

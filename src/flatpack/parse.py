@@ -1447,6 +1447,9 @@ def parse_graph(grammar: Grammar, graph: PrimitiveGraph, budget: Budget) -> Pars
                    default=(None, (0, 0)))
         prims = graph.primitives
         desc = ", ".join(_describe(prims, p) for p in left[:6]) + (" ..." if len(left) > 6 else "")
+        if reason and left and not stuck:
+            # out of budget: say what the search came nearest to, as a failure must
+            reason += f"; at best {len(left)} primitive(s) left unmatched: {desc}"
         if not reason or (stuck and left):
             if left:
                 reason = f"{len(left)} primitive(s) left unmatched: {desc}"
