@@ -308,7 +308,7 @@ def test_a_door_with_its_handle_in_the_middle_is_hinged_on_a_wall_it_touches(tmp
     assert check(kit)["ok"]
 
 
-@pytest.mark.parametrize("name", ["alve", "wardrobe"])
+@pytest.mark.parametrize("name", ["alve", "wardrobe", "desk-pedestal"])
 def test_fronts_go_on_after_the_carcass_its_shelves_and_back(example_kits, name):
     # the derivation may reach the doors before a shelf, a rail or the back; a workshop
     # squares the carcass with its back and hangs the fronts last
@@ -321,3 +321,10 @@ def test_fronts_go_on_after_the_carcass_its_shelves_and_back(example_kits, name)
     assert all(is_front[first:]), [(s.title, f) for s, f in zip(kit.steps, is_front)]
     back = next(i for i, s in enumerate(kit.steps) if any(names[p] == "back" for p in s.parts))
     assert back < first
+    # a handle goes on after the front it is screwed to (a drawer's front comes with its box)
+    step_of = {pid: i for i, s in enumerate(kit.steps) for pid in s.parts}
+    for c in kit.connectors:
+        held = [p for p in c.parts if names[p] == "handle"]
+        fronts_of = [p for p in c.parts if names[p] in ("door", "drawer")]
+        for h in held:
+            assert all(step_of[h] > step_of[f] for f in fronts_of), (c.id, h, fronts_of)

@@ -1455,12 +1455,15 @@ def _fitted_from_front(d: Draft, by: dict) -> bool:
 def _split_fronts(step: list[str], by: dict) -> list[list[str]]:
     """A step that fits slides, drawers and doors at once is three kinds of work: the
     slides go into the carcass first, each drawer is built (box and front) and slid in
-    on its own, the doors are hung last.  Other parts of the step stay in front."""
-    rest, slides, doors, drawers = [], [], [], {}
+    on its own, the doors are hung next, and the handles go on the fronts last.  Other
+    parts of the step stay in front."""
+    rest, slides, doors, drawers, handles = [], [], [], {}, []
     for k in step:
         d = by[k]
         if d.name == "slide":
             slides.append(k)
+        elif d.name == "handle":
+            handles.append(k)
         elif d.name == "drawer":
             drawers.setdefault(k, []).insert(0, k)
         elif d.parent and by.get(d.parent) is not None and by[d.parent].name == "drawer":
@@ -1469,5 +1472,5 @@ def _split_fronts(step: list[str], by: dict) -> list[list[str]]:
             doors.append(k)
         else:
             rest.append(k)
-    groups = [g for g in [rest, slides, *drawers.values(), doors] if g]
+    groups = [g for g in [rest, slides, *drawers.values(), doors, handles] if g]
     return groups if len(groups) > 1 else [step]
