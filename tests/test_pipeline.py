@@ -689,6 +689,54 @@ def test_a_closed_wardrobe_faces_the_way_its_handles_stand_out(turned):
     assert any("handles stand proud" in e for e in placed.scale_evidence)
 
 
+def _overhung_pedestal_desk(gen, W=1400.0, D=650.0, H=740.0, T=18.0):
+    """A desk on a side panel and a three-drawer pedestal with a kick board, under a top
+    15 mm over the carcass at the front and the back and 30 mm at the ends (z up, front
+    -y): the knee space and the pedestal's back leave its ends as covered as each other."""
+    b = gen.box
+    x0, x1, zt = W / 2 - 420, W / 2, H - 25
+    parts = [b("tabletop", "top", (-W / 2 - 30, -D / 2 - 15, zt), (W / 2 + 30, D / 2 + 15, H)),
+             b("side", "side-l", (-W / 2, -D / 2, 0), (-W / 2 + T, D / 2, zt)),
+             b("case-side", "case", (x0, -D / 2, 0), (x0 + T, D / 2, zt)),
+             b("side", "side-r", (x1 - T, -D / 2, 0), (x1, D / 2, zt)),
+             b("bottom", "bottom", (x0 + T, -D / 2, 60), (x1 - T, D / 2, 60 + T)),
+             b("back", "back", (x0 + T, D / 2 - 3, 60 + T), (x1 - T, D / 2, zt)),
+             b("plinth", "kick", (x0 + T, -D / 2 + 30, 0), (x1 - T, -D / 2 + 30 + T, 60)),
+             b("modesty", "modesty", (-W / 2 + T, D / 2 - 40, 350), (x0, D / 2 - 22, zt))]
+    h = (zt - 60 - 6) / 3
+    for i in range(3):
+        z = 60 + i * (h + 3)
+        parts.append(b("drawer", f"d{i}", (x0 + 1.5, -D / 2 - T, z), (x1 - 1.5, -D / 2, z + h)))
+        parts.append(b("handle", f"h{i}", (x0 + 160, -D / 2 - T - 25, z + h / 2 - 6),
+                       (x0 + 260, -D / 2 - T, z + h / 2 + 6)))
+    return gen.Model("overhung-desk", "table", "", (), up="z", front="-y", offset=(0.0, 0.0, 0.0),
+                     parts=tuple(parts))
+
+
+@pytest.mark.parametrize("turned", [False, True])
+def test_a_desk_under_a_top_overhanging_front_and_back_faces_its_handles(turned, tmp_path):
+    # both ends alike in cover, and at both the outermost faces are a small share of the
+    # area (the top's edge at the back, the handles at the front): the far smaller share,
+    # the handles', tells the front
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("make_examples", EXAMPLES / "make_examples.py")
+    gen = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = gen
+    spec.loader.exec_module(gen)
+    path = tmp_path / "desk.obj"
+    path.write_text(gen.obj_text(_overhung_pedestal_desk(gen)), encoding="ascii")
+    mesh = load_mesh(path)
+    v = np.asarray(mesh.vertices, float)
+    if turned:  # a half turn about the up axis: the front is now +y
+        v = v * np.array([-1.0, -1.0, 1.0])
+    m = MeshInput(path="d.obj", sha256="", file_format="obj", vertices=frozen_array(v),
+                  faces=mesh.faces, units="mm")
+    placed = orient(m, OrientOptions(units="mm", furniture_type="table"))
+    assert placed.up == "z"
+    assert placed.front == ("y" if turned else "-y"), placed.scale_evidence
+    assert any("handles stand proud" in e for e in placed.scale_evidence)
+
+
 def test_a_wardrobe_with_a_thin_back_and_a_top_over_the_sides_lexes_as_drawn():
     # a wardrobe with a 3 mm back: the hat shelf's faces end at the back's face but lie in
     # its voxel layer, and read as a seam right across the back; the back is one panel

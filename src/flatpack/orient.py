@@ -60,6 +60,7 @@ STEP_SHARE = 0.25
 # a closed end whose outermost faces are under this share of its face area (handles before
 # doors), the other end's over 1 - this (a flat back): the first is the front
 PROUD_SHARE = 0.25
+PROUD_RATIO = 4.0  # an end whose outermost share is this many times smaller is the front
 # up axes scoring within this of the best are tried, in order, when the best gives no
 # derivation (a desk with a hutch lying on its side scores close to standing)
 UP_ALT_MARGIN = 1.0
@@ -451,9 +452,11 @@ def choose_front(occ: np.ndarray, extents: np.ndarray, up: tuple[int, int],
     else:
         proud = ({t: proud_share(vertices, faces, depth_axis, t) for t in (1, -1)}
                  if vertices is not None else {})
-        if proud and min(proud.values()) < PROUD_SHARE and max(proud.values()) > 1 - PROUD_SHARE:
+        lo_p, hi_p = (min(proud.values()), max(proud.values())) if proud else (1.0, 1.0)
+        if lo_p < PROUD_SHARE and (hi_p > 1 - PROUD_SHARE or hi_p > PROUD_RATIO * lo_p):
             # a closed carcass, its doors as flat as its back: handles and knobs stand proud
-            # of the front, while the back is flat (it goes against the wall)
+            # of the front, while the back is flat (it goes against the wall) or only a
+            # top's edge stands out over it (a desk's back under an overhanging top)
             sign = 1 if proud[1] < proud[-1] else -1
             why += (f"; the faces alike, but only {min(proud.values()):.0%} of the face area "
                     f"at {axis_name(depth_axis, sign)} is its outermost (handles stand proud)")
