@@ -27,6 +27,7 @@ from __future__ import annotations
 import itertools
 import logging
 from dataclasses import replace
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -384,8 +385,6 @@ MIN_COVERED = 64  # voxels of a box worth cutting into slabs
 def _slab_boxes(sub: np.ndarray, axis: int) -> list[tuple[list, list]]:
     """Tight boxes of the filled voxels of ``sub`` in at most MAX_SEGMENTS slabs across
     ``axis``, one per connected piece of a slab's section (offsets inside ``sub``)."""
-    from scipy import ndimage
-
     n = sub.shape[axis]
     step = -(-n // MAX_SEGMENTS)
     moved = np.moveaxis(sub, axis, 0)
@@ -405,6 +404,11 @@ def _slab_boxes(sub: np.ndarray, axis: int) -> list[tuple[list, list]]:
         lo[other[1]], hi[other[1]] = cs.start, cs.stop
         out.append((lo, hi))
     return out
+
+
+def _volume(boxes) -> float:
+    """The summed volume of (lo, hi) boxes."""
+    return float(sum(np.prod(np.subtract(hi, lo)) for lo, hi in boxes))
 
 
 class _Runs:
@@ -447,15 +451,14 @@ def _cover(sub: np.ndarray, depth: int, skip: int = -1) -> list[tuple[list, list
     inside ``sub``).  Slabbing twice follows what one pass cannot: a sparse piece joined
     across every slab by one full layer (the underside of the top a leg's box reaches
     into), or an X of two frames whose every level is one piece."""
-    idx = [np.flatnonzero(sub.any(axis=tuple(k for k in range(3) if k != a))) for a in range(3)]
-    if not len(idx[0]):
+    tight = _filled_box(sub, (0, 0, 0), sub.shape)
+    if tight is None:
         return []
-    lo = [int(i[0]) for i in idx]
-    hi = [int(i[-1]) + 1 for i in idx]
+    lo, hi = [int(v) for v in tight[0]], [int(v) for v in tight[1]]
+    n_filled = tight[2]
     crop = sub[tuple(slice(a, b) for a, b in zip(lo, hi))]
     best = [(list(lo), list(hi))]
     best_vol = float(crop.size)
-    n_filled = int(crop.sum())
     if depth <= 0 or crop.size < MIN_COVERED or n_filled >= SHAPED_FILL * crop.size:
         return best
     for axis in range(3):
@@ -468,13 +471,13 @@ def _cover(sub: np.ndarray, depth: int, skip: int = -1) -> list[tuple[list, list
         plain = _Runs(axis)
         for b_lo, b_hi in slabs:
             plain.add(b_lo, b_hi)
-        plain_vol = float(sum(np.prod(np.subtract(b_hi, b_lo)) for b_lo, b_hi in plain.boxes))
+        plain_vol = _volume(plain.boxes)
         # slab boxes already mostly full leave a second pass little to gain
         again = depth > 1 and plain_vol * SHAPED_FILL > n_filled
         for boxes in ((_refined(crop, slabs, axis, depth - 1) if again else None), plain.boxes):
             if boxes is None:
                 continue
-            vol = float(sum(np.prod(np.subtract(b_hi, b_lo)) for b_lo, b_hi in boxes))
+            vol = _volume(boxes)
             if vol < best_vol and len(boxes) <= MAX_BOXES:
                 best = [([a + o for a, o in zip(b_lo, lo)], [b + o for b, o in zip(b_hi, lo)])
                         for b_lo, b_hi in boxes]
@@ -499,8 +502,7 @@ def shape_segments(p: Primitive, filled: np.ndarray) -> Primitive:
     if not sub.any():
         return p
     boxes = _cover(sub, SEGMENT_DEPTH)
-    vol = float(sum(np.prod(np.subtract(hi, lo)) for lo, hi in boxes))
-    if len(boxes) < 2 or vol > SEGMENT_GAIN * float(sub.size):
+    if len(boxes) < 2 or _volume(boxes) > SEGMENT_GAIN * float(sub.size):
         return p
     base = np.asarray(p.lo)
     segs = tuple((tuple(int(v) for v in base + lo), tuple(int(v) for v in base + hi))
@@ -709,8 +711,20 @@ def _clip_areas(tris: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return out
 
 
+class _Facing(NamedTuple):
+    """The mesh's triangles square to one axis and facing one way."""
+
+    c: np.ndarray  # (n,) plane coordinate
+    corners: np.ndarray  # (n, 3, 2) corners across the axis
+    bmin: np.ndarray  # (n, 2) their box
+    bmax: np.ndarray
+    area: np.ndarray  # (n,)
+    order: np.ndarray  # indices sorting c
+    c_sorted: np.ndarray
+
+
 class FacePlanes:
-    """The mesh's axis-aligned triangles by axis and facing: (plane coordinate, 2D corners)."""
+    """The mesh's axis-aligned triangles by axis and facing (``by[(axis, sign)]``)."""
 
     def __init__(self, mesh):
         v = np.asarray(mesh.vertices_mm)
@@ -725,18 +739,20 @@ class FacePlanes:
                 t = tri[sel]
                 c = t[:, :, k].mean(axis=1)
                 order = np.argsort(c, kind="stable")
-                self.by[(k, sign)] = (c, t[:, :, o], t[:, :, o].min(axis=1),
-                                      t[:, :, o].max(axis=1), norm[sel] / 2, order, c[order])
+                self.by[(k, sign)] = _Facing(c, t[:, :, o], t[:, :, o].min(axis=1),
+                                             t[:, :, o].max(axis=1), norm[sel] / 2, order,
+                                             c[order])
 
     def area_by_plane(self, k, sign, face, window, lo2, hi2, own: dict | None = None) -> dict:
         """Area of the triangles on each plane near ``face`` clipped to the rectangle
         lo2..hi2; ``own`` (when given) gets, per plane, the area of the triangles lying
         wholly inside the rectangle grown by ``window`` (a part's own face, not one of a
         larger part running on past it)."""
-        c, t2, bmin, bmax, area, order, c_sorted = self.by[(k, sign)]
+        f = self.by[(k, sign)]
+        c, t2, bmin, bmax, area = f.c, f.corners, f.bmin, f.bmax, f.area
         # the triangles near the plane, found in the sorted plane coordinates
-        near = order[np.searchsorted(c_sorted, face - window, side="left"):
-                     np.searchsorted(c_sorted, face + window, side="right")]
+        near = f.order[np.searchsorted(f.c_sorted, face - window, side="left"):
+                       np.searchsorted(f.c_sorted, face + window, side="right")]
         near = np.sort(near[np.abs(c[near] - face) <= window])
         sel = np.all(bmax[near] > lo2, axis=1) & np.all(bmin[near] < hi2, axis=1)
         idx = near[sel][:2000]
@@ -862,7 +878,8 @@ def _refine_edges(lo, hi, moved, planes: FacePlanes, pitch: float) -> None:
     t = int(np.argmin(hi - lo))
     o = [j for j in range(3) if j != t]
     for sign in (1, -1):
-        c, _, bmin, bmax, area = planes.by[(t, sign)][:5]
+        f = planes.by[(t, sign)]
+        c, bmin, bmax, area = f.c, f.bmin, f.bmax, f.area
         sel = ((c >= lo[t] - 0.5 * pitch) & (c <= hi[t] + 0.5 * pitch)
                & np.all(bmax > lo[o], axis=1) & np.all(bmin < hi[o], axis=1))
         if not sel.any():
@@ -1426,7 +1443,8 @@ def _plane_cover(planes, u: int, plane: float, lo_mm, hi_mm, pitch: float,
     lo2 = np.array([lo_mm[o[0]], lo_mm[o[1]]])
     hi2 = np.array([hi_mm[o[0]], hi_mm[o[1]]])
     for sign in (1, -1):
-        c, t2, bmin, bmax, _ = planes.by[(u, sign)][:5]
+        f = planes.by[(u, sign)]
+        c, t2, bmin, bmax = f.c, f.corners, f.bmin, f.bmax
         sel = (np.abs(c - plane) <= 0.4 * pitch) & np.all(bmax > lo2, axis=1) & np.all(bmin < hi2, axis=1)
         for i in np.flatnonzero(sel)[:4000]:
             tri = t2[i]
