@@ -425,7 +425,7 @@ def choose_front(occ: np.ndarray, extents: np.ndarray, up: tuple[int, int],
     front: shelves and drawers open there.  Otherwise the depth axis is the
     shorter horizontal extent, and its less covered end is the front; where both
     ends are closed alike, the end whose outermost faces are a small share of its
-    face area (handles standing proud of the doors) is (``proud_share``).
+    face area (handles standing proud of the doors) is (``proud_shares``).
     """
     horiz = [b for b in range(3) if b != up[0]]
     cov = {(b, t): face_coverage(occ, b, t) for b in horiz for t in (1, -1)}
@@ -450,15 +450,14 @@ def choose_front(occ: np.ndarray, extents: np.ndarray, up: tuple[int, int],
         why += f", less covered at {axis_name(depth_axis, sign)} " \
                f"({min(cov_pos, cov_neg):.2f} against {max(cov_pos, cov_neg):.2f})"
     else:
-        proud = ({t: proud_share(vertices, faces, depth_axis, t) for t in (1, -1)}
-                 if vertices is not None else {})
+        proud = proud_shares(vertices, faces, depth_axis) if vertices is not None else {}
         lo_p, hi_p = (min(proud.values()), max(proud.values())) if proud else (1.0, 1.0)
         if lo_p < PROUD_SHARE and (hi_p > 1 - PROUD_SHARE or hi_p > PROUD_RATIO * lo_p):
             # a closed carcass, its doors as flat as its back: handles and knobs stand proud
             # of the front, while the back is flat (it goes against the wall) or only a
             # top's edge stands out over it (a desk's back under an overhanging top)
             sign = 1 if proud[1] < proud[-1] else -1
-            why += (f"; the faces alike, but only {min(proud.values()):.0%} of the face area "
+            why += (f"; the faces alike, but only {lo_p:.0%} of the face area "
                     f"at {axis_name(depth_axis, sign)} is its outermost (handles stand proud)")
         else:
             sign = 1
@@ -466,23 +465,27 @@ def choose_front(occ: np.ndarray, extents: np.ndarray, up: tuple[int, int],
     return (depth_axis, sign), why
 
 
-def proud_share(vertices: np.ndarray, faces: np.ndarray, axis: int, sign: int,
-                near: float = 0.01, outer: float = 0.15) -> float:
-    """Of the area of faces square to ``axis`` in the outer ``outer`` of the depth at
-    the (axis, sign) end, the share within ``near`` of the depth of the outermost
-    point: about 1 for a flat back, small for doors behind handles."""
+def proud_shares(vertices: np.ndarray, faces: np.ndarray, axis: int, near: float = 0.01,
+                 outer: float = 0.15) -> dict[int, float]:
+    """For each end (sign +1, -1) of ``axis``: of the area of faces square to the axis in
+    the outer ``outer`` of the depth at that end, the share within ``near`` of the depth
+    of the outermost point: about 1 for a flat back, small for doors behind handles."""
     tri = np.asarray(vertices, float)[np.asarray(faces)]
     n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     area = np.linalg.norm(n, axis=1)
     square = np.abs(n[:, axis]) > 0.95 * np.maximum(area, 1e-300)
-    pos = sign * tri[:, :, axis].mean(axis=1)
-    used = sign * np.asarray(vertices, float)[np.unique(faces), axis]
-    top, depth = float(used.max()), float(np.ptp(used))
-    out = square & (pos >= top - outer * depth)
-    total = float(area[out].sum())
-    if total <= 0:
-        return 1.0
-    return float(area[out & (pos >= top - near * depth)].sum() / total)
+    centre = tri[:, :, axis].mean(axis=1)
+    used = np.asarray(vertices, float)[np.unique(faces), axis]
+    depth = float(np.ptp(used))
+    out = {}
+    for sign in (1, -1):
+        pos = sign * centre
+        top = float((sign * used).max())
+        near_end = square & (pos >= top - outer * depth)
+        total = float(area[near_end].sum())
+        out[sign] = (float(area[near_end & (pos >= top - near * depth)].sum() / total)
+                     if total > 0 else 1.0)
+    return out
 
 
 def height_step(occ: np.ndarray, axis: int, up: tuple[int, int], end_share: float = 0.2) -> float:
