@@ -289,8 +289,8 @@ def desk_pedestal(W=1550.0, D=650.0, H=740.0, top_t=25.0, T=18.0, back_t=3.0, pe
     """A desk on a side panel and a drawer pedestal: the pedestal's inner wall stands on the
     floor beside the knee space, its outer wall is the desk's right side; a bottom raised
     ``base`` mm between the two walls, a thin back laid over their back edges, and a stack
-    of overlay drawer fronts over the walls' front edges, a bar handle on each.  A modesty panel closes the
-    knee space near the back."""
+    of overlay drawer fronts over the walls' front edges, a bar handle on each.  A modesty
+    panel closes the knee space near the back."""
     zt = H - top_t
     y_back = (D + T + handle_d) / 2  # centred on y = 0 with the fronts and handles
     y0 = y_back - D  # the carcass front; the drawer fronts and handles stand before it

@@ -16,6 +16,18 @@ SHARED = REPO.parent / "shared" / "data" / "meshes"
 EXAMPLES = REPO / "examples"
 
 
+@functools.cache
+def example_generator():
+    """examples/make_examples.py as a module (it is a script, not a package)."""
+    import importlib.util
+    import sys
+    spec = importlib.util.spec_from_file_location("make_examples", EXAMPLES / "make_examples.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
 def manifest() -> list[dict]:
     path = SHARED / "MANIFEST.tsv"
     if not path.exists():

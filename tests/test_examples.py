@@ -2,17 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
 import itertools
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
 
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+from conftest import EXAMPLES, example_generator
+
 NAMES = ["alve", "billy", "cabinet-wheels", "table-4legs", "trestle-table", "desk-panels", "wardrobe",
          "desk-pedestal"]
 ROLES = {
@@ -25,14 +23,6 @@ ROLES = {
 }
 TOL_MM = 1e-3
 CONTACT_MM = 0.1
-
-
-def _generator():
-    spec = importlib.util.spec_from_file_location("make_examples", EXAMPLES / "make_examples.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
 
 
 def _cylinder_axis(ext) -> int:
@@ -60,7 +50,7 @@ def _kit_vertices(name, truth):
 
 
 def test_generator_reproduces_committed_files(tmp_path):
-    written = _generator().write_all(tmp_path)
+    written = example_generator().write_all(tmp_path)
     expected = {f"{n}.obj" for n in NAMES} | {f"{n}.parts.json" for n in NAMES}
     assert {p.name for p in written} == expected
     for path in written:
@@ -72,7 +62,7 @@ def test_generator_reproduces_committed_files(tmp_path):
 
 
 def test_generator_is_deterministic(tmp_path):
-    gen = _generator()
+    gen = example_generator()
     a = [p.read_bytes() for p in gen.write_all(tmp_path / "a")]
     b = [p.read_bytes() for p in gen.write_all(tmp_path / "b")]
     assert a == b

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from conftest import EXAMPLES, SHARED, manifest, needs_shared
+from conftest import EXAMPLES, SHARED, example_generator, manifest, needs_shared
 from flatpack import catalog
 from flatpack.mesh_io import load_mesh
 from flatpack.orient import OrientOptions, orient
@@ -718,11 +718,7 @@ def test_a_desk_under_a_top_overhanging_front_and_back_faces_its_handles(turned,
     # both ends alike in cover, and at both the outermost faces are a small share of the
     # area (the top's edge at the back, the handles at the front): the far smaller share,
     # the handles', tells the front
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("make_examples", EXAMPLES / "make_examples.py")
-    gen = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = gen
-    spec.loader.exec_module(gen)
+    gen = example_generator()
     path = tmp_path / "desk.obj"
     path.write_text(gen.obj_text(_overhung_pedestal_desk(gen)), encoding="ascii")
     mesh = load_mesh(path)
