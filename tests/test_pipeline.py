@@ -764,3 +764,81 @@ def test_a_wardrobe_with_a_thin_back_and_a_top_over_the_sides_lexes_as_drawn():
     sides = [p for p in prims.items if p.kind == "v" and p.hi_mm[2] - p.lo_mm[2] > 1900]
     assert len(sides) == 2 and all(abs(p.hi_mm[2] - H) < 1.0 for p in sides), \
         [(p.lo_mm, p.hi_mm) for p in sides]
+
+
+def _framed_front(x0, x1, z0, z1, y_face, recess, t=20.0, frame=60.0):
+    """A frame-and-panel front as drawn: two stiles, two rails, a 10 mm panel ``recess`` mm
+    behind the frame's face; with no recess, a panel as thick as the frame, flush with it
+    (boxes lo, hi in mm; the front faces -y)."""
+    y1 = y_face + t
+    panel_t = 10.0 if recess else t
+    return [((x0, y_face, z0), (x0 + frame, y1, z1)), ((x1 - frame, y_face, z0), (x1, y1, z1)),
+            ((x0 + frame, y_face, z0), (x1 - frame, y1, z0 + frame)),
+            ((x0 + frame, y_face, z1 - frame), (x1 - frame, y1, z1)),
+            ((x0 + frame, y_face + recess, z0 + frame),
+             (x1 - frame, y_face + recess + panel_t, z1 - frame))]
+
+
+def _framed_cabinet(recess: float, drawer: bool = True) -> list:
+    """A 900x400x1200 cabinet on a 60 mm plinth: a drawer (or not) under two doors, all
+    framed and panelled, overlaying the carcass; a 3 mm back; two bar handles on the
+    doors."""
+    W, D, H, T, base, gap = 900.0, 400.0, 1200.0, 18.0, 60.0, 3.0
+    xi, y0, y1 = W / 2 - T, -D / 2, D / 2
+    parts = [((-W / 2, y0, 0), (-xi, y1, H)), ((xi, y0, 0), (W / 2, y1, H)),
+             ((-xi, y0, base), (xi, y1, base + T)), ((-xi, y0, H - T), (xi, y1, H)),
+             ((-xi, y0, 0), (xi, y0 + T, base)),  # plinth
+             ((-xi, y0 + 10, 600), (xi, y1, 618)),  # shelf
+             ((-W / 2, y1, base), (W / 2, y1 + 3, H))]  # back
+    yf = y0 - 20
+    zd = base + gap + 250 if drawer else base
+    if drawer:
+        parts += _framed_front(-W / 2 + gap / 2, W / 2 - gap / 2, base + gap, zd, yf, recess)
+    for x0, x1 in ((-W / 2 + gap / 2, -gap / 2), (gap / 2, W / 2 - gap / 2)):
+        parts += _framed_front(x0, x1, zd + gap, H - gap / 2, yf, recess)
+    for x in (-60.0, 48.0):
+        parts.append(((x, yf - 30, 800), (x + 12, yf, 900)))
+    return parts
+
+
+def _box_soup(parts) -> trimesh.Trimesh:
+    return trimesh.util.concatenate([trimesh.creation.box(bounds=np.array([lo, hi], float))
+                                     for lo, hi in parts])
+
+
+@pytest.mark.parametrize("recess", [5.0, 0.0])
+def test_a_frame_and_panel_front_lexes_as_one_panel_and_a_flush_front_does_not(recess):
+    # stiles, rails and a panel set back behind them are one front; the carcass behind the
+    # overlay frame ends at the frame's back face.  Drawn flush, the same pieces could be
+    # fronts among fronts (a sideboard's drawers between its doors): they stay apart.
+    from flatpack.lex import lex
+    placed = _placed(_box_soup(_framed_cabinet(recess, drawer=False)))
+    prims = lex(voxelize(placed), mesh=placed)
+    fronts = [p for p in prims.items if p.kind == "f" and p.hi_mm[1] < -190]
+    framed = any("framed fronts" in n for n in prims.notes)
+    if recess:
+        assert framed and len(fronts) == 2, [(p.lo_mm, p.hi_mm) for p in fronts]
+        sizes = sorted((round(p.hi_mm[0] - p.lo_mm[0]), round(p.hi_mm[1] - p.lo_mm[1]),
+                        round(p.hi_mm[2] - p.lo_mm[2])) for p in fronts)
+        assert sizes == [(447, 20, 1136), (447, 20, 1136)], sizes
+        # the sides, top and bottom behind the frame end at its back face
+        carcass = [p for p in prims.items if p.kind in ("v", "h")]
+        assert len(carcass) == 5 and all(p.lo_mm[1] > -200.5 for p in carcass), \
+            [(p.lo_mm, p.hi_mm) for p in carcass]
+    else:
+        assert not framed and len(fronts) > 2
+
+
+def test_a_framed_cabinet_makes_a_kit_of_its_doors_and_its_plinth(tmp_path):
+    # the kickboard under the bottom reads to the grammar like a low front with nothing on
+    # it; the expert rules make it the plinth
+    from conftest import _kit_for
+    path = tmp_path / "framed.obj"
+    _box_soup(_framed_cabinet(5.0, drawer=False)).export(path)
+    _, kit, err = _kit_for(str(path), "auto", "mm")
+    assert err is None, err
+    roles = sorted(p.role for p in kit.parts if p.role in ("fdoor", "fdrawer", "plinth", "v"))
+    assert roles == ["fdoor", "fdoor", "plinth", "v", "v"], roles
+    side = next(p for p in kit.parts if p.role == "v")
+    depth, height = sorted(side.size_mm)[1:]
+    assert abs(depth - 400) < 2.5 and abs(height - 1200) < 1, side.size_mm

@@ -355,6 +355,10 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
     items = [replace(p, id=i) for i, p in enumerate(items, start=1)]
     if planes is not None:
         items = [refine_box(p, grid, planes) for p in items]
+        items, n_framed = join_framed_panels(items, grid)
+        items = [replace(p, id=i) for i, p in enumerate(items, start=1)]
+    else:
+        n_framed = 0
     items = [shape_segments(p, filled) for p in items]
     handle_vox = sum(h[2] for h in handles)
     notes = []
@@ -362,6 +366,9 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
         notes.append(f"{n_joined} boards of the top joined into one panel")
     if absorbed:
         notes.append(f"{absorbed} left-over voxels joined the primitive they sit on")
+    if n_framed:
+        notes.append(f"{n_framed} stile(s), rail(s) and panel(s) of framed fronts joined into "
+                     "their fronts")
     if n_inside:
         notes.append(f"{n_inside} primitive(s) lying wholly inside others were dropped")
     if noise:
@@ -547,6 +554,166 @@ def drop_contained(items: list, filled: np.ndarray, share: float = CONTAINED_SHA
             kept.remove(p)
     return kept, len(items) - len(kept)
 
+
+
+
+FRAME_SHARE = 0.35  # a stile or rail is at most this share of its front's width or height
+FRAME_COVER = 0.9  # the frame and its panels fill at least this share of the front's rectangle
+FRAME_DEPTH = 3.0  # a frame member is at most this many times as thick as the panel it holds
+RECESS_MM = 1.0  # a panel set back at least this far behind its frame's face is framed
+
+
+def _mm(p: Primitive) -> tuple[np.ndarray, np.ndarray]:
+    return np.asarray(p.lo_mm, dtype=float), np.asarray(p.hi_mm, dtype=float)
+
+
+def _covered_share(rects: list, lo: np.ndarray, hi: np.ndarray) -> float:
+    """The share of the rectangle lo..hi (2D) that the rectangles (lo, hi) cover."""
+    xs = np.unique(np.clip([lo[0], hi[0], *[r[0][0] for r in rects], *[r[1][0] for r in rects]],
+                           lo[0], hi[0]))
+    ys = np.unique(np.clip([lo[1], hi[1], *[r[0][1] for r in rects], *[r[1][1] for r in rects]],
+                           lo[1], hi[1]))
+    cx, cy = 0.5 * (xs[:-1] + xs[1:]), 0.5 * (ys[:-1] + ys[1:])
+    covered = np.zeros((len(cx), len(cy)), dtype=bool)
+    for rlo, rhi in rects:
+        covered |= (((cx > rlo[0]) & (cx < rhi[0]))[:, None]
+                    & ((cy > rlo[1]) & (cy < rhi[1]))[None, :])
+    area = np.outer(np.diff(xs), np.diff(ys))
+    return float(area[covered].sum() / max(float(np.prod(hi - lo)), 1e-9))
+
+
+def _framed_group(p: Primitive, items: list, pitch: float) -> list | None:
+    """The frame around panel ``p`` and everything it frames, or None.
+
+    A frame-and-panel front (a Shaker or HEMNES door or drawer front, a glazed door, a framed
+    side) is drawn as its stiles, rails and panels.  ``p`` (thin axis t) is framed when
+    pieces of its layer border it on all four sides, they and what lies between them fill a
+    rectangle (FRAME_COVER), each border is a narrow flat strip of it (FRAME_SHARE, no
+    thicker than it is wide), and ``p`` is set back from the frame's face on at least one
+    side (RECESS_MM): a flush panel between flush pieces is a front among fronts (a
+    sideboard's drawers between its doors).  Boxes are the refined ones (mm)."""
+    t = p.axis
+    u, w = (a for a in range(3) if a != t)
+    plo, phi = _mm(p)
+    thick = max(phi[t] - plo[t], pitch)
+
+    def layer(q) -> bool:
+        qlo, qhi = _mm(q)
+        return (qhi[t] >= plo[t] - pitch and qlo[t] <= phi[t] + pitch
+                and qhi[t] - qlo[t] <= FRAME_DEPTH * thick)
+
+    pool = [q for q in items if q is not p and q.shape == "box" and q.lo_mm is not None
+            and q.kind not in ("handle", "wheel", "disc") and layer(q)]
+    ring: dict = {}
+    for q in pool:
+        qlo, qhi = _mm(q)
+        for a, b in ((u, w), (w, u)):
+            along = min(qhi[b], phi[b]) - max(qlo[b], plo[b])
+            if along < 0.5 * (phi[b] - plo[b]):
+                continue
+            if abs(qhi[a] - plo[a]) <= pitch and qlo[a] < plo[a]:
+                ring.setdefault((a, 0), []).append(q)
+            elif abs(qlo[a] - phi[a]) <= pitch and qhi[a] > phi[a]:
+                ring.setdefault((a, 1), []).append(q)
+    if len(ring) < 4:
+        return None
+    frame = list({id(q): q for side in ring.values() for q in side}.values())
+    rlo = np.min([_mm(q)[0] for q in frame] + [plo], axis=0)
+    rhi = np.max([_mm(q)[1] for q in frame] + [phi], axis=0)
+    for (a, end), side in ring.items():
+        border = plo[a] - rlo[a] if end == 0 else rhi[a] - phi[a]
+        depth = max(_mm(q)[1][t] - _mm(q)[0][t] for q in side)
+        # a stile or rail is a flat strip, wider than it is thick: a deep narrow piece
+        # round a panel is an apron or a carcass wall, not a frame
+        if border > FRAME_SHARE * (rhi[a] - rlo[a]) or depth > border + pitch:
+            return None
+    group = [p] + [q for q in pool if all(_mm(q)[0][c] >= rlo[c] - pitch
+                                          and _mm(q)[1][c] <= rhi[c] + pitch for c in (u, w))]
+    rects = [(_mm(q)[0][[u, w]], _mm(q)[1][[u, w]]) for q in group]
+    if _covered_share(rects, rlo[[u, w]], rhi[[u, w]]) < FRAME_COVER:
+        return None
+    flo = min(_mm(q)[0][t] for q in frame)
+    fhi = max(_mm(q)[1][t] for q in frame)
+    if plo[t] - flo < RECESS_MM and fhi - phi[t] < RECESS_MM:
+        return None
+    return group
+
+
+def _cut_to_fronts(q: Primitive, fronts: list, grid: VoxelGrid, filled) -> Primitive:
+    """q cut back to the face of the framed fronts it grew into.  Their stiles and rails
+    were too narrow for ``trim_butt_ends`` to take as panels, so a side or a top behind an
+    overlay frame grew on through them.  q is cut when its end lies inside the fronts'
+    layer and they cover at least half of that end; a part beside an inset front, or
+    running on past the fronts, keeps its length."""
+    pitch = grid.pitch_mm
+    qlo, qhi = _mm(q)
+    if q.kind not in ("h", "v", "f"):
+        return q
+    for f in fronts:
+        t = f.axis
+        flo, fhi = _mm(f)
+        if q.axis == t:
+            continue
+        o = [k for k in range(3) if k != t]
+        if flo[t] - pitch <= qlo[t] < fhi[t] - 0.5 * pitch and qhi[t] > fhi[t] + pitch:
+            end, face = 0, fhi[t]
+        elif flo[t] + 0.5 * pitch < qhi[t] <= fhi[t] + pitch and qlo[t] < flo[t] - pitch:
+            end, face = 1, flo[t]
+        else:
+            continue
+        layer = [g for g in fronts if g.axis == t and abs(_mm(g)[0][t] - flo[t]) <= pitch
+                 and abs(_mm(g)[1][t] - fhi[t]) <= pitch]
+        rects = [(_mm(g)[0][o], _mm(g)[1][o]) for g in layer]
+        if _covered_share(rects, qlo[o], qhi[o]) < 0.5:
+            continue
+        lo, hi = list(q.lo), list(q.hi)
+        lo_mm, hi_mm = list(qlo), list(qhi)
+        if end == 0:
+            lo_mm[t] = face
+            lo[t] = int(np.floor((face - grid.origin_mm[t]) / pitch + 1e-6))
+        else:
+            hi_mm[t] = face
+            hi[t] = int(np.ceil((face - grid.origin_mm[t]) / pitch - 1e-6))
+        return _reboxed(q, filled, lo, hi, lo_mm=tuple(lo_mm), hi_mm=tuple(hi_mm))
+    return q
+
+
+def join_framed_panels(items: list, grid: VoxelGrid) -> tuple[list, int]:
+    """Each frame-and-panel front or side as one panel: its stiles, rails and panels
+    (``_framed_group``) become one box as thick as the frame, of the panels' kind, and the
+    parts that grew into it are cut back to its face (``_cut_to_fronts``).  The kit makes
+    it of one sheet, as a flat-pack maker would.  Needs the boxes refined onto the mesh
+    (the recess is finer than a voxel).  Returns (items, pieces joined away)."""
+    filled = np.asarray(grid.filled)
+    out = list(items)
+    fronts: list = []
+    joined = 0
+    changed = True
+    while changed:
+        changed = False
+        for p in sorted(out, key=lambda q: (-q.voxels, q.id)):
+            if p.kind not in PANEL_KIND.values() or p.shape != "box" or p.lo_mm is None:
+                continue
+            group = _framed_group(p, out, grid.pitch_mm)
+            if group is None:
+                continue
+            lo = np.min([q.lo for q in group], axis=0)
+            hi = np.max([q.hi for q in group], axis=0)
+            lo_mm = np.min([q.lo_mm for q in group], axis=0)
+            hi_mm = np.max([q.hi_mm for q in group], axis=0)
+            one = _reboxed(p, filled, lo, hi, kind=PANEL_KIND[p.axis], surface_only=False,
+                           lo_mm=tuple(float(v) for v in lo_mm),
+                           hi_mm=tuple(float(v) for v in hi_mm), segments=())
+            gone = {id(q) for q in group}
+            out = [one if q is p else q for q in out if q is p or id(q) not in gone]
+            fronts.append(one)
+            joined += len(group) - 1
+            changed = True
+            break
+    if fronts:
+        mine = {id(f) for f in fronts}
+        out = [q if id(q) in mine else _cut_to_fronts(q, fronts, grid, filled) for q in out]
+    return out, joined
 
 def drop_separate_objects(items: list, grid: VoxelGrid, share: float = 0.02):
     """Primitives that touch nothing of the piece (a vase or a box of books standing in a
