@@ -328,3 +328,44 @@ def test_fronts_go_on_after_the_carcass_its_shelves_and_back(example_kits, name)
         fronts_of = [p for p in c.parts if names[p] in ("door", "drawer")]
         for h in held:
             assert all(step_of[h] > step_of[f] for f in fronts_of), (c.id, h, fronts_of)
+
+
+def _front(key, name, x0, x1, z0, z1, y=-220.0, t=20.0):
+    from flatpack.infer import Draft
+    return Draft(key=key, name=name, role="f" + name, lo=np.array([x0, y, z0]),
+                 hi=np.array([x1, y + t, z1]))
+
+
+def test_a_front_under_the_bottom_with_nothing_on_it_is_the_plinth():
+    from flatpack.infer import Draft, classify_fronts
+    bottom = Draft(key="p1", name="bottom", role="hb", lo=np.array([-432.0, -200.0, 60.0]),
+                   hi=np.array([432.0, 200.0, 78.0]))
+    side = Draft(key="p2", name="side", role="v", lo=np.array([-450.0, -200.0, 0.0]),
+                 hi=np.array([-432.0, 200.0, 1200.0]))
+    kick = _front("p3", "drawer", -432.0, 432.0, 0.0, 60.0, y=-200.0, t=18.0)
+    low = _front("p4", "drawer", -448.0, 448.0, 63.0, 313.0)  # a real drawer over the bottom
+    handle = Draft(key="p5", name="handle", role="fhandle", lo=np.array([-50.0, -250.0, 180.0]),
+                   hi=np.array([50.0, -220.0, 192.0]))
+    diags: list = []
+    classify_fronts([bottom, side, kick, low, handle], diags, tol=10.0)
+    assert (kick.name, kick.role) == ("plinth", "plinth")
+    assert low.name == "drawer" and any(d["code"] == "I112" for d in diags)
+    # with a handle on it, it is a front however low it sits
+    kick2 = _front("p3", "drawer", -432.0, 432.0, 0.0, 60.0, y=-200.0, t=18.0)
+    knob = Draft(key="p6", name="handle", role="fhandle", lo=np.array([-10.0, -230.0, 20.0]),
+                 hi=np.array([10.0, -200.0, 40.0]))
+    classify_fronts([bottom, side, kick2, knob], [], tol=10.0)
+    assert kick2.name == "drawer"
+
+
+def test_a_front_wider_than_any_door_and_its_hinges_span_is_a_drawer():
+    # a bare 1300 x 366 front: the nearest real fronts are doors (38 cm door/drawer fronts),
+    # but it is twice as wide as the widest real door, and hinges 80 mm from its ends would
+    # span 206 mm.  A bare door about as wide as tall (a TV bench's, 489 x 468) stays a door.
+    from flatpack.infer import classify_fronts
+    wide = _front("p1", "door", -650.0, 650.0, 100.0, 466.0)
+    tall = _front("p2", "door", -650.0, -203.0, 470.0, 1600.0)
+    square = _front("p3", "door", 200.0, 689.0, 100.0, 568.0)
+    classify_fronts([wide, tall, square], [])
+    assert wide.name == "drawer" and "hinges could span" in wide.evidence[-1]
+    assert tall.name == "door" and square.name == "door"

@@ -263,9 +263,46 @@ def _knn_front(height, width, k=5):
     return share, near
 
 
-def classify_fronts(drafts: list[Draft], diags: list) -> None:
-    """Door or drawer front (paper: an IKEA-expert rule on dimensions and handle)."""
+HINGE_END_MM = 80.0  # hardware.csv (Indaux): a hinge at least 80 mm from the door's ends
+
+
+@functools.cache
+def _widest_door() -> float:
+    """The widest door among the real fronts (part_examples.csv)."""
+    return max((e.width_mm for e in catalog.part_examples("door") if e.width_mm), default=600.0)
+
+
+def _plinth_fronts(drafts: list[Draft], handles: list[Draft], tol: float, diags: list) -> None:
+    """A front with no handle, on the floor and wholly under the carcass's bottom panel, is
+    a plinth: a drawer or a door opens onto the carcass, and under its bottom there is
+    nothing to open onto.  A kickboard between the sides looks to the grammar like a low
+    drawer front (a front-facing board between the sides, the carcass behind it)."""
+    bottoms = [d for d in drafts if d.name == "bottom"]
+    if not bottoms:
+        return
+    floor = min(float(d.lo[2]) for d in drafts)
+    for d in drafts:
+        if d.name not in ("door", "drawer") or d.lo[2] > floor + tol:
+            continue
+        if any(_touch(h, d, 2.0) for h in handles):
+            continue
+        under = [b for b in bottoms if d.hi[2] <= b.lo[2] + tol
+                 and min(d.hi[0], b.hi[0]) - max(d.lo[0], b.lo[0]) >= 0.5 * d.size[0]]
+        if not under:
+            continue
+        d.name, d.role = "plinth", "plinth"
+        d.evidence.append(f"plinth: a front with no handle on the floor, under the bottom "
+                          f"{under[0].key}, opens onto nothing")
+        _diag(diags, "I112", f"{d.key}, parsed as a front, is a plinth: it stands on the floor "
+                             f"under the bottom {under[0].key} and has no handle",
+              [d.key, under[0].key])
+
+
+def classify_fronts(drafts: list[Draft], diags: list, tol: float = 0.0) -> None:
+    """Door or drawer front (paper: an IKEA-expert rule on dimensions and handle); a
+    handle-less front under the carcass is its plinth (``_plinth_fronts``)."""
     handles = [d for d in drafts if d.name == "handle"]
+    _plinth_fronts(drafts, handles, tol, diags)
     for d in drafts:
         if d.name not in ("door", "drawer"):
             continue
@@ -286,6 +323,16 @@ def classify_fronts(drafts: list[Draft], diags: list) -> None:
             elif rel_x < 0.25 or rel_x > 0.75:
                 cue, why = -0.4, "handle near a vertical edge"
         score = share + cue
+        # the kNN extrapolates badly past the widest real door: a front wider than every
+        # door of the examples and than its hinges could span (they sit at least
+        # HINGE_END_MM from its ends, and Blum wants their span over the door's width,
+        # rules.md section 2) is not a door.  Narrower square doors (a TV bench's, a
+        # KALLAX insert's) break Blum's guide, but real doors are made so.
+        widest = _widest_door()
+        if w > max(widest, h - 2 * HINGE_END_MM) and score <= 0.5:
+            why += (f"; {w:.0f} wide, wider than any real door ({widest:.0f} mm) and than the "
+                    f"{max(h - 2 * HINGE_END_MM, 0):.0f} mm its hinges could span")
+            score = 1.0
         is_drawer = score > 0.5 and w >= 0.8 * h
         new = "drawer" if is_drawer else "door"
         if new != d.name:
@@ -1367,7 +1414,7 @@ def infer(analysis, config: Config, material: str | None = None) -> SizedKit:
     tol = 1.5 * pitch
     drafts = shape_curved_trims(make_drafts(analysis), analysis, tol, diags)
     close_open_doors(drafts, diags)
-    classify_fronts(drafts, diags)
+    classify_fronts(drafts, diags, tol)
     assign_materials(drafts, config, object_type, diags, material)
     joints = joints_from_parse(drafts, analysis, tol)
     stack_surface_panels(drafts, joints, tol, diags)
