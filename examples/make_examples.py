@@ -31,8 +31,8 @@ SEGMENTS = 24  # cylinder sides; a multiple of 4, so the polygon reaches its bou
 
 # name -> grammar terminal (cabinet-3d and table-3d); "side" depends on the furniture type
 CABINET_ROLES = {
-    "side": "v", "top": "ht", "bottom": "hb", "shelf": "ha", "divider": "v", "back": "k",
-    "door": "fdoor", "drawer": "fdrawer", "handle": "fhandle", "leg": "leg", "wheel": "wheel",
+    "side": "v", "top": "ht", "bottom": "hb", "shelf": "ha", "fixed-shelf": "ha", "divider": "v",
+    "back": "k", "door": "fdoor", "drawer": "fdrawer", "handle": "fhandle", "leg": "leg", "wheel": "wheel",
     "plinth": "plinth", "rail": "rail",
 }
 TABLE_ROLES = {
@@ -182,6 +182,41 @@ def billy(W=800.0, D=280.0, H=2020.0, T=18.0, back_t=3.0, plinth_h=60.0, shelves
          "shelves' (rules.md section 1)",
          "3 mm back (brief; rules.md back panels 2-3 mm)"),
         up="z", front="-y", offset=(400.0, 140.0, 0.0), parts=tuple(parts))
+
+
+def bookcase_niche(W=1200.0, D=280.0, H=1470.0, T=18.0, back_t=3.0, plinth_h=60.0,
+                   cell_w=380.0, cell_h=342.0) -> Model:
+    """An asymmetric bookcase: a fixed shelf across the middle; in each half a low cell of
+    its own, closed by a shelf from a side onto the top of a short divider, beside a bay
+    that runs up to the shelf or top above (an L-shaped junction: the divider stops under
+    the shelf, the shelf stops on the divider).  The lower cell is on the left, the upper
+    one on the right.  A 3 mm back behind the carcass."""
+    y0, y1 = -D / 2, D / 2 - back_t
+    xi = W / 2 - T
+    parts = plinth_carcass(W, H, T, y0, y1, plinth_h)
+    z_mid = round((plinth_h + H) / 2 - T / 2)
+    parts.append(box("shelf", "shelf-fixed", (-xi, y0, z_mid), (xi, y1, z_mid + T)))
+    floor_lo, floor_hi = plinth_h + T, z_mid + T  # the tops of the two floors
+    d_lo = -xi + cell_w  # lower cell: its divider's left face
+    parts.append(box("divider", "divider-lower", (d_lo, y0, floor_lo),
+                     (d_lo + T, y1, floor_lo + cell_h)))
+    parts.append(box("fixed-shelf", "shelf-lower-cell", (-xi, y0, floor_lo + cell_h),
+                     (d_lo + T, y1, floor_lo + cell_h + T)))
+    d_hi = xi - cell_w - T  # upper cell: its divider's left face
+    parts.append(box("divider", "divider-upper", (d_hi, y0, floor_hi),
+                     (d_hi + T, y1, floor_hi + cell_h)))
+    parts.append(box("fixed-shelf", "shelf-upper-cell", (d_hi, y0, floor_hi + cell_h),
+                     (xi, y1, floor_hi + cell_h + T)))
+    parts.append(box("back", "back", (-W / 2, y1, plinth_h), (W / 2, D / 2, H)))
+    return Model(
+        "bookcase-niche", "cabinet",
+        "asymmetric bookcase: in each half a low cell closed by a shelf resting on a short "
+        "divider, beside a tall bay; plinth rail, fixed middle shelf, 3 mm back",
+        ("KALLAX shelving unit 77x147 cm for the height, BILLY 80x28x202 cm for the depth, "
+         "plinth and back (ikea_products.csv)",
+         "cells 380 wide: every shelf span under the 610 mm particleboard carries without "
+         "sag, the bays' 766 mm as BILLY 80's (rules.md section 1)"),
+        up="z", front="x", offset=(100.0, -50.0, 0.0), parts=tuple(parts))
 
 
 def cabinet_wheels(W=800.0, D=400.0, H=600.0, T=18.0, r=35.0, wheel_w=24.0, inset=60.0,
@@ -364,7 +399,7 @@ def wardrobe(W=1000.0, D=580.0, H=2010.0, T=18.0, base=60.0, back_t=3.0, shelf_g
 
 def models() -> list[Model]:
     return [alve(), billy(), cabinet_wheels(), table_4legs(), trestle_table(), desk_panels(),
-            wardrobe(), desk_pedestal()]
+            wardrobe(), desk_pedestal(), bookcase_niche()]
 
 
 # ---------------------------------------------------------------------------- frames

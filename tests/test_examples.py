@@ -12,9 +12,10 @@ import trimesh
 from conftest import EXAMPLES, example_generator
 
 NAMES = ["alve", "billy", "cabinet-wheels", "table-4legs", "trestle-table", "desk-panels", "wardrobe",
-         "desk-pedestal"]
+         "desk-pedestal", "bookcase-niche"]
 ROLES = {
-    "cabinet": {"side": "v", "top": "ht", "bottom": "hb", "shelf": "ha", "divider": "v",
+    "cabinet": {"side": "v", "top": "ht", "bottom": "hb", "shelf": "ha", "fixed-shelf": "ha",
+                "divider": "v",
                 "back": "k", "door": "fdoor", "drawer": "fdrawer", "handle": "fhandle",
                 "leg": "leg", "wheel": "wheel", "plinth": "plinth", "rail": "rail"},
     "table": {"tabletop": "top", "leg": "leg", "apron": "apron", "foot": "ph",

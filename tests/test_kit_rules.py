@@ -15,7 +15,7 @@ from flatpack.solve import AxisSystem, BoxSystem
 from flatpack.verify import check
 
 PARSING_EXAMPLES = ["alve", "billy", "cabinet-wheels", "desk-panels", "table-4legs", "trestle-table",
-                    "wardrobe", "desk-pedestal"]
+                    "wardrobe", "desk-pedestal", "bookcase-niche"]
 
 
 def _match(kit, truth):

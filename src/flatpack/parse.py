@@ -759,6 +759,8 @@ class Tracer:
                        for n in st.nodes.values())
         if name in ("holds", "holds_none"):
             return self._holds(a, lit[0], assign, st)
+        if name == "carried_end":
+            return self._carried_end(st, a[0], a[1], lit[0])
         if name == "touches":
             return self.touching(a[0], a[1])
         if name == "reaches":
@@ -835,6 +837,32 @@ class Tracer:
                     and left.lo[1] <= c[1] <= left.hi[1]):
                 return False
         return True
+
+    def _carried_end(self, st: State, s: PNode, d: PNode, side: str) -> bool:
+        """``carried_end(s, d, side)``: shelf s ends on its ``side`` on the top of d, a short
+        divider standing on a floor, and on its other side against a wall; d carries s
+        alone (no shelf goes on past d at that level: an L-shaped junction, not a grid's
+        cross)."""
+        if s.generated or d.generated:
+            return True
+        g, t = self.geo, self.geo.tol
+        end = s.hi[0] if side == "right" else s.lo[0]
+        if not d.lo[0] - t <= end <= d.hi[0] + t:
+            return False
+        if d.lo[0] - t <= (s.lo[0] if side == "right" else s.hi[0]) <= d.hi[0] + t:
+            return False  # d is as wide as s: not one end of it
+        if not (s.lo[2] >= d.hi[2] - t and s.c[2] > d.c[2]):
+            return False  # s lies on d's top
+        wall = "left" if side == "right" else "right"
+        is_v = self._sym_test("v")
+        if not any(n.nid != d.nid and n.terminal and is_v(n) and SIDE_TEST[wall](g, s, n)
+                   for n in self.neighbours(st, s)):
+            return False
+        on_d = self.neighbours(st, d)
+        if any(n.nid != s.nid and n.lo[2] >= d.hi[2] - t and n.c[2] > d.c[2] for n in on_d):
+            return False  # something else on d's top: a shelf going on past it
+        is_h = self._sym_test("h")
+        return any(is_h(n) and n.hi[2] <= d.lo[2] + t and n.c[2] < d.c[2] for n in on_d)
 
     def _beyond(self, a: PNode, n: PNode, side: str) -> bool:
         """n lies wholly past a on ``side`` (it may overlap a by less than half a)."""
