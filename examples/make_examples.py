@@ -195,7 +195,7 @@ def bookcase_niche(W=1200.0, D=280.0, H=1470.0, T=18.0, back_t=3.0, plinth_h=60.
     xi = W / 2 - T
     parts = plinth_carcass(W, H, T, y0, y1, plinth_h)
     z_mid = round((plinth_h + H) / 2 - T / 2)
-    parts.append(box("shelf", "shelf-fixed", (-xi, y0, z_mid), (xi, y1, z_mid + T)))
+    parts.append(box("fixed-shelf", "shelf-fixed", (-xi, y0, z_mid), (xi, y1, z_mid + T)))
     floor_lo, floor_hi = plinth_h + T, z_mid + T  # the tops of the two floors
     d_lo = -xi + cell_w  # lower cell: its divider's left face
     parts.append(box("divider", "divider-lower", (d_lo, y0, floor_lo),

@@ -2,8 +2,8 @@
 
 Each labelled primitive is matched to the truth part its box overlaps most (boxes
 widened by a few millimetres, so that zero-thickness parts count); the part names must
-agree, door and drawer front counting as one (the expert rule of ``flatpack.infer``
-tells them apart after parsing).  Every truth part must be covered by some primitive
+agree, door and drawer front counting as one, and shelf and fixed shelf (the expert
+rules of ``flatpack.infer`` tell them apart after parsing).  Every truth part must be covered by some primitive
 of its name, or by a completed (generated) part.
 """
 
@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-SAME = {"drawer": "door"}
+SAME = {"drawer": "door", "fixed-shelf": "shelf"}
 
 
 def _same(a: str) -> str:

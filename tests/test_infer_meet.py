@@ -383,3 +383,38 @@ def test_a_bottom_longer_than_a_sheet_is_cut_on_the_dividers_that_stand_on_it():
     drafts = [lone]
     split_oversize(drafts, [], config, tol=10.0, diags=[])
     assert drafts == [lone]
+
+
+def test_a_back_is_cut_on_the_carrier_whose_pieces_fit_the_sheet():
+    # a back 1968 x 1627 over a divider two thirds across and a shelf three fifths up: cut
+    # on the divider, one piece would be 1303 x 1627, too large every way for a 2440 x 1220
+    # sheet; cut on the shelf, both pieces fit (psb m855 stopped with exit 5)
+    from flatpack.config import load_config
+    from flatpack.infer import split_oversize
+    config = load_config()
+    back_mat = config.stock["back"]
+    T = 18.0
+    back = box("p1", "back", (0, 400, 0), (1968, 403, 1627), material=back_mat, thin_axis=1)
+    div = box("p2", "divider", (1294, 0, 0), (1312, 400, 980), material=config.stock["carcass"],
+              thin_axis=0)
+    shelf = box("p3", "shelf", (0, 0, 967), (1968, 400, 967 + T), material=config.stock["carcass"],
+                thin_axis=2)
+    drafts = [back, div, shelf]
+    split_oversize(drafts, [], config, tol=10.0, diags=[])
+    pieces = sorted((d for d in drafts if d.name == "back"), key=lambda d: d.lo[2])
+    L, W = config.material(back_mat).sheet_mm
+    assert len(pieces) == 2
+    assert all(max(p.size[0], p.size[2]) <= L and min(p.size[0], p.size[2]) <= W for p in pieces)
+    assert abs(pieces[0].hi[2] - (967 + T / 2)) < 1e-6  # on the shelf
+
+
+def test_a_shelf_a_divider_is_fixed_to_is_a_fixed_shelf():
+    from flatpack.infer import fix_carrying_shelves
+    mid = box("p1", "shelf", (0, 0, 700), (1000, 400, 718), thin_axis=2)
+    div = box("p2", "divider", (491, 0, 718), (509, 400, 1400), thin_axis=0)
+    loose = box("p3", "shelf", (18, 0, 1000), (491, 400, 1018), thin_axis=2)  # on pins
+    joints = [Joint("p2", "p1", 2, 1, "parse"), Joint("p3", "p2", 0, -1, "parse")]
+    diags: list = []
+    fix_carrying_shelves([mid, div, loose], joints, diags)
+    assert (mid.name, loose.name) == ("fixed-shelf", "shelf")
+    assert [d["code"] for d in diags] == ["I113"]

@@ -63,7 +63,9 @@ def _overlap(alo, ahi, blo, bhi, pad=3.0):
     return float(np.prod(np.maximum(d, 0)))
 
 
-SAME = {"drawer": "door"}  # door or drawer front is the expert rule's call (infer)
+# door or drawer front, and a shelf fixed for the divider it carries, are the expert rules'
+# call (infer)
+SAME = {"drawer": "door", "fixed-shelf": "shelf"}
 
 
 @pytest.fixture(scope="module")

@@ -558,6 +558,24 @@ def joints_from_parse(drafts: list[Draft], analysis, tol: float) -> list[Joint]:
     return out
 
 
+def fix_carrying_shelves(drafts: list[Draft], joints: list[Joint], diags: list) -> None:
+    """A shelf that a divider stands on or hangs from is a fixed shelf: doweled and
+    cam-locked to its walls, not laid on pins.  The divider is fixed to it, and a shelf on
+    pins could be lifted out with the divider on it.  IKEA fixes the shelf that stiffens a
+    case (BILLY: "1 fixed shelf and 4 adjustable shelves", rules.md section 1)."""
+    by = {d.key: d for d in drafts}
+    fixed = []
+    for j in joints:
+        a, b = by.get(j.a), by.get(j.b)
+        if a is not None and b is not None and a.name == "divider" and b.name == "shelf":
+            b.name = "fixed-shelf"
+            b.evidence.append(f"fixed shelf: divider {a.key} is fixed to it")
+            fixed.append(b.key)
+    if fixed:
+        _diag(diags, "I113", f"{len(fixed)} shelf(s) carrying a divider made fixed shelves "
+                             f"({', '.join(fixed)})", fixed)
+
+
 def stack_surface_panels(drafts: list[Draft], joints: list[Joint], tol: float,
                          diags: list) -> None:
     """A surface-only top over a surface-only board under it (a round top's face 21 mm
@@ -1267,31 +1285,49 @@ def split_oversize(drafts: list[Draft], joints: list[Joint], config: Config, tol
                                  f"that carry it, to fit the {mat.name} sheets",
                   [e.key for e in pieces])
             continue
+        # the fewest pieces, then the most cuts meeting on a carcass part behind the back
+        # (a divider for a cut across x, a shelf for a cut across z) near the equal cuts,
+        # every piece fitting a sheet
         best = None
         for k in plane:
             other = [j for j in plane if j != k][0]
             for n in range(2, 9):
                 if fits(dims[k] / n, dims[other]):
-                    if best is None or n < best[1]:
-                        best = (k, n)
+                    got = _back_cuts(d, k, n, drafts, tol, lambda a: fits(a, dims[other]))
+                    if best is None or (n, -got[1]) < (best[1], -best[3]):
+                        best = (k, n, got[0], got[1])
                     break
         if best is None:
             continue
-        k, n = best
-        # meet on a carcass part behind the back (a divider for a cut across x, a shelf
-        # for a cut across z) nearest to the equal cuts
-        carriers = [e for e in drafts if e is not d and e.supply == "sheet" and e.thin_axis == k
-                    and d.lo[k] < e.centre[k] < d.hi[k] and _touch(e, d, tol)]
-        cuts = []
-        for i in range(1, n):
-            want = d.lo[k] + dims[k] * i / n
-            near = min(carriers, key=lambda e: abs(e.centre[k] - want), default=None)
-            c = near.centre[k] if near is not None and abs(near.centre[k] - want) < dims[k] / (2 * n) else want
-            cuts.append(float(c))
-        edges = [float(d.lo[k])] + sorted(cuts) + [float(d.hi[k])]
+        k, n, cuts, _ = best
+        edges = [float(d.lo[k])] + cuts + [float(d.hi[k])]
         pieces, g = _split_draft(d, k, edges, drafts, joints, g, tol, f"{sL:.0f} x {sW:.0f} mm")
         _diag(diags, "I130", f"the {d.name} is made of {n} pieces to fit the "
                              f"{mat.name} sheets", [e.key for e in pieces])
+
+
+def _back_cuts(d: Draft, k: int, n: int, drafts: list[Draft], tol: float, fits) -> tuple[list, int]:
+    """Cuts across axis k making d in n pieces that each fit (``fits(length along k)``):
+    (sorted cuts, how many of them lie on a carrier).  Each cut moves onto the carcass
+    part behind d nearest to its equal position, when that part is near and every piece
+    still fits; else the cuts are equal."""
+    carriers = [e for e in drafts if e is not d and e.supply == "sheet" and e.thin_axis == k
+                and d.lo[k] < e.centre[k] < d.hi[k] and _touch(e, d, tol)]
+    size = float(d.hi[k] - d.lo[k])
+    cuts, carried = [], 0
+    for i in range(1, n):
+        want = float(d.lo[k]) + size * i / n
+        near = min(carriers, key=lambda e: abs(e.centre[k] - want), default=None)
+        if near is not None and abs(near.centre[k] - want) < size / (2 * n):
+            cuts.append(float(near.centre[k]))
+            carried += 1
+        else:
+            cuts.append(want)
+    cuts.sort()
+    edges = [float(d.lo[k])] + cuts + [float(d.hi[k])]
+    if carried and not all(fits(b - a) for a, b in zip(edges, edges[1:])):
+        return [float(d.lo[k]) + size * i / n for i in range(1, n)], 0
+    return cuts, carried
 
 
 def _carrier_cuts(d: Draft, drafts: list[Draft], plane: list, dims: dict, fits, tol: float):
@@ -1417,6 +1453,7 @@ def infer(analysis, config: Config, material: str | None = None) -> SizedKit:
     classify_fronts(drafts, diags, tol)
     assign_materials(drafts, config, object_type, diags, material)
     joints = joints_from_parse(drafts, analysis, tol)
+    fix_carrying_shelves(drafts, joints, diags)
     stack_surface_panels(drafts, joints, tol, diags)
     overlay_inset_backs(drafts, joints, tol, diags)
     close_support_gaps(drafts, joints, pitch, diags)
