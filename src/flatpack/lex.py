@@ -678,6 +678,26 @@ def _cut_to_fronts(q: Primitive, fronts: list, grid: VoxelGrid, filled) -> Primi
     return q
 
 
+def _bordered_all_round(i: int, lo: np.ndarray, hi: np.ndarray, ok: np.ndarray, t: int,
+                        pitch: float) -> bool:
+    """Whether box i (mm, thin axis t) has a piece of its layer along each of its four
+    edges: ``_framed_group``'s first test, over all boxes at once (most panels fail it)."""
+    plo, phi = lo[i], hi[i]
+    thick = max(phi[t] - plo[t], pitch)
+    layer = (ok & (hi[:, t] >= plo[t] - pitch) & (lo[:, t] <= phi[t] + pitch)
+             & (hi[:, t] - lo[:, t] <= FRAME_DEPTH * thick))
+    layer[i] = False
+    u, w = (a for a in range(3) if a != t)
+    for a, b in ((u, w), (w, u)):
+        along = np.minimum(hi[:, b], phi[b]) - np.maximum(lo[:, b], plo[b])
+        near = layer & (along >= 0.5 * (phi[b] - plo[b]))
+        if not (near & (np.abs(hi[:, a] - plo[a]) <= pitch) & (lo[:, a] < plo[a])).any():
+            return False
+        if not (near & (np.abs(lo[:, a] - phi[a]) <= pitch) & (hi[:, a] > phi[a])).any():
+            return False
+    return True
+
+
 def join_framed_panels(items: list, grid: VoxelGrid) -> tuple[list, int]:
     """Each frame-and-panel front or side as one panel: its stiles, rails and panels
     (``_framed_group``) become one box as thick as the frame, of the panels' kind, and the
@@ -691,8 +711,16 @@ def join_framed_panels(items: list, grid: VoxelGrid) -> tuple[list, int]:
     changed = True
     while changed:
         changed = False
+        usable = [q.shape == "box" and q.lo_mm is not None
+                  and q.kind not in ("handle", "wheel", "disc") for q in out]
+        lo = np.array([q.lo_mm if u else (0.0, 0.0, 0.0) for q, u in zip(out, usable)], float)
+        hi = np.array([q.hi_mm if u else (0.0, 0.0, 0.0) for q, u in zip(out, usable)], float)
+        ok = np.array(usable, dtype=bool)
+        index = {id(q): i for i, q in enumerate(out)}
         for p in sorted(out, key=lambda q: (-q.voxels, q.id)):
             if p.kind not in PANEL_KIND.values() or p.shape != "box" or p.lo_mm is None:
+                continue
+            if not _bordered_all_round(index[id(p)], lo, hi, ok, p.axis, grid.pitch_mm):
                 continue
             group = _framed_group(p, out, grid.pitch_mm)
             if group is None:
