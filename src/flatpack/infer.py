@@ -1293,7 +1293,8 @@ def split_oversize(drafts: list[Draft], joints: list[Joint], config: Config, tol
             other = [j for j in plane if j != k][0]
             for n in range(2, 9):
                 if fits(dims[k] / n, dims[other]):
-                    got = _back_cuts(d, k, n, drafts, tol, lambda a: fits(a, dims[other]))
+                    got = _back_cuts(d, k, n, drafts, tol,
+                                     lambda a, span=dims[other]: fits(a, span))
                     if best is None or (n, -got[1]) < (best[1], -best[3]):
                         best = (k, n, got[0], got[1])
                     break
