@@ -806,21 +806,24 @@ def _box_soup(parts) -> trimesh.Trimesh:
                                      for lo, hi in parts])
 
 
-@pytest.mark.parametrize("recess", [5.0, 0.0])
-def test_a_frame_and_panel_front_lexes_as_one_panel_and_a_flush_front_does_not(recess):
+@pytest.mark.parametrize("recess,drawer", [(5.0, False), (5.0, True), (0.0, False)])
+def test_a_frame_and_panel_front_lexes_as_one_panel_and_a_flush_front_does_not(recess, drawer):
     # stiles, rails and a panel set back behind them are one front; the carcass behind the
-    # overlay frame ends at the frame's back face.  Drawn flush, the same pieces could be
+    # overlay frame ends at the frame's back face.  Under a framed drawer the doors' outer
+    # stiles line up with the drawer's across a 3 mm gap, finer than a voxel: lexed as one
+    # piece each, they are cut at the drawer's edge.  Drawn flush, the same pieces could be
     # fronts among fronts (a sideboard's drawers between its doors): they stay apart.
     from flatpack.lex import lex
-    placed = _placed(_box_soup(_framed_cabinet(recess, drawer=False)))
+    placed = _placed(_box_soup(_framed_cabinet(recess, drawer=drawer)))
     prims = lex(voxelize(placed), mesh=placed)
     fronts = [p for p in prims.items if p.kind == "f" and p.hi_mm[1] < -190]
     framed = any("framed fronts" in n for n in prims.notes)
     if recess:
-        assert framed and len(fronts) == 2, [(p.lo_mm, p.hi_mm) for p in fronts]
         sizes = sorted((round(p.hi_mm[0] - p.lo_mm[0]), round(p.hi_mm[1] - p.lo_mm[1]),
                         round(p.hi_mm[2] - p.lo_mm[2])) for p in fronts)
-        assert sizes == [(447, 20, 1136), (447, 20, 1136)], sizes
+        door = 882 if drawer else 1136  # 1198.5 - 316 and 1198.5 - 63, rounded half to even
+        want = [(447, 20, door), (447, 20, door)] + ([(897, 20, 250)] if drawer else [])
+        assert framed and sizes == want, sizes
         # the sides, top and bottom behind the frame end at its back face
         carcass = [p for p in prims.items if p.kind in ("v", "h")]
         assert len(carcass) == 5 and all(p.lo_mm[1] > -200.5 for p in carcass), \

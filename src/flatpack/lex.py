@@ -582,14 +582,16 @@ def _covered_share(rects: list, lo: np.ndarray, hi: np.ndarray) -> float:
     return float(area[covered].sum() / max(float(np.prod(hi - lo)), 1e-9))
 
 
-def _framed_group(p: Primitive, items: list, pitch: float) -> list | None:
-    """The frame around panel ``p`` and everything it frames, or None.
+def _framed_group(p: Primitive, items: list, pitch: float):
+    """The frame around panel ``p`` and everything it frames: (the pieces, the front's
+    rectangle (lo, hi in mm), the cuts of stiles running on past it), or None.
 
     A frame-and-panel front (a Shaker or HEMNES door or drawer front, a glazed door, a framed
     side) is drawn as its stiles, rails and panels.  ``p`` (thin axis t) is framed when
-    pieces of its layer border it on all four sides, they and what lies between them fill a
-    rectangle (FRAME_COVER), each border is a narrow flat strip of it (FRAME_SHARE, no
-    thicker than it is wide), and ``p`` is set back from the frame's face on at least one
+    pieces of its layer border it on all four sides (on three, where it reaches as far as
+    the stiles on the fourth: its box grew over a rail there), they and what lies between
+    them fill a rectangle (FRAME_COVER), each border is a narrow flat strip of it
+    (FRAME_SHARE, no thicker than it is wide), and ``p`` is set back from the frame's face on at least one
     side (RECESS_MM): a flush panel between flush pieces is a front among fronts (a
     sideboard's drawers between its doors).  Boxes are the refined ones (mm)."""
     t = p.axis
@@ -615,11 +617,27 @@ def _framed_group(p: Primitive, items: list, pitch: float) -> list | None:
                 ring.setdefault((a, 0), []).append(q)
             elif abs(qlo[a] - phi[a]) <= pitch and qhi[a] > phi[a]:
                 ring.setdefault((a, 1), []).append(q)
-    if len(ring) < 4:
+    missing = [(a, e) for a in (u, w) for e in (0, 1) if (a, e) not in ring]
+    if len(missing) > 1:
         return None
+    if missing:
+        # a rail the panel's box grew over (its middle layer is the panel's): the panel
+        # reaches the frame's edge there, as far as the stiles on either side of it
+        (a, e), = missing
+        b = w if a == u else u
+        ends = [(_mm(q)[1][a] if e else _mm(q)[0][a]) for q in ring[(b, 0)] + ring[(b, 1)]]
+        edge = phi[a] if e else plo[a]
+        if any(abs(x - edge) > pitch for x in ends):
+            return None
+    # the front's rectangle: out to the borders' outer edges, the panel's edge where it is
+    # its own border
+    rlo, rhi = plo.copy(), phi.copy()
+    for (a, e), side in ring.items():
+        if e:
+            rhi[a] = max(_mm(q)[1][a] for q in side)
+        else:
+            rlo[a] = min(_mm(q)[0][a] for q in side)
     frame = list({id(q): q for side in ring.values() for q in side}.values())
-    rlo = np.min([_mm(q)[0] for q in frame] + [plo], axis=0)
-    rhi = np.max([_mm(q)[1] for q in frame] + [phi], axis=0)
     for (a, end), side in ring.items():
         border = plo[a] - rlo[a] if end == 0 else rhi[a] - phi[a]
         depth = max(_mm(q)[1][t] - _mm(q)[0][t] for q in side)
@@ -627,16 +645,29 @@ def _framed_group(p: Primitive, items: list, pitch: float) -> list | None:
         # round a panel is an apron or a carcass wall, not a frame
         if border > FRAME_SHARE * (rhi[a] - rlo[a]) or depth > border + pitch:
             return None
-    group = [p] + [q for q in pool if all(_mm(q)[0][c] >= rlo[c] - pitch
-                                          and _mm(q)[1][c] <= rhi[c] + pitch for c in (u, w))]
-    rects = [(_mm(q)[0][[u, w]], _mm(q)[1][[u, w]]) for q in group]
+    # a stile running on past the front (into the next front's frame, across a gap finer
+    # than a voxel) is cut at the front's edge: the rest is the next front's
+    cuts = []
+    for q in frame:
+        qlo, qhi = _mm(q)
+        for c in (u, w):
+            for e, past in ((0, rlo[c] - qlo[c]), (1, qhi[c] - rhi[c])):
+                if past > pitch:
+                    if (c, e) in ring and q in ring[(c, e)]:
+                        return None  # a border running on outwards: not this front's
+                    cuts.append((q, c, e, float(rhi[c] if e else rlo[c])))
+    cut_ids = {id(q) for q, *_ in cuts}
+    group = [p] + [q for q in pool if id(q) in cut_ids or all(
+        _mm(q)[0][c] >= rlo[c] - pitch and _mm(q)[1][c] <= rhi[c] + pitch for c in (u, w))]
+    rects = [(np.maximum(_mm(q)[0][[u, w]], rlo[[u, w]]), np.minimum(_mm(q)[1][[u, w]], rhi[[u, w]]))
+             for q in group]
     if _covered_share(rects, rlo[[u, w]], rhi[[u, w]]) < FRAME_COVER:
         return None
     flo = min(_mm(q)[0][t] for q in frame)
     fhi = max(_mm(q)[1][t] for q in frame)
     if plo[t] - flo < RECESS_MM and fhi - phi[t] < RECESS_MM:
         return None
-    return group
+    return group, (rlo, rhi), cuts
 
 
 def _cut_to_fronts(q: Primitive, fronts: list, grid: VoxelGrid, filled) -> Primitive:
@@ -678,9 +709,21 @@ def _cut_to_fronts(q: Primitive, fronts: list, grid: VoxelGrid, filled) -> Primi
     return q
 
 
+def _beyond_cut(q: Primitive, c: int, e: int, at: float, grid: VoxelGrid, filled) -> Primitive:
+    """The part of q past ``at`` (mm) along axis c, on its high side (e = 1) or low side."""
+    lo, hi = list(q.lo), list(q.hi)
+    lo_mm, hi_mm = list(q.lo_mm), list(q.hi_mm)
+    k = int(np.rint((at - grid.origin_mm[c]) / grid.pitch_mm))
+    if e:
+        lo[c], lo_mm[c] = k, at
+    else:
+        hi[c], hi_mm[c] = k, at
+    return _reboxed(q, filled, lo, hi, lo_mm=tuple(lo_mm), hi_mm=tuple(hi_mm))
+
+
 def _bordered_all_round(i: int, lo: np.ndarray, hi: np.ndarray, ok: np.ndarray, t: int,
                         pitch: float) -> bool:
-    """Whether box i (mm, thin axis t) has a piece of its layer along each of its four
+    """Whether box i (mm, thin axis t) has a piece of its layer along three or four of its
     edges: ``_framed_group``'s first test, over all boxes at once (most panels fail it)."""
     plo, phi = lo[i], hi[i]
     thick = max(phi[t] - plo[t], pitch)
@@ -688,14 +731,13 @@ def _bordered_all_round(i: int, lo: np.ndarray, hi: np.ndarray, ok: np.ndarray, 
              & (hi[:, t] - lo[:, t] <= FRAME_DEPTH * thick))
     layer[i] = False
     u, w = (a for a in range(3) if a != t)
+    sides = 0
     for a, b in ((u, w), (w, u)):
         along = np.minimum(hi[:, b], phi[b]) - np.maximum(lo[:, b], plo[b])
         near = layer & (along >= 0.5 * (phi[b] - plo[b]))
-        if not (near & (np.abs(hi[:, a] - plo[a]) <= pitch) & (lo[:, a] < plo[a])).any():
-            return False
-        if not (near & (np.abs(lo[:, a] - phi[a]) <= pitch) & (hi[:, a] > phi[a])).any():
-            return False
-    return True
+        sides += bool((near & (np.abs(hi[:, a] - plo[a]) <= pitch) & (lo[:, a] < plo[a])).any())
+        sides += bool((near & (np.abs(lo[:, a] - phi[a]) <= pitch) & (hi[:, a] > phi[a])).any())
+    return sides >= 3
 
 
 def join_framed_panels(items: list, grid: VoxelGrid) -> tuple[list, int]:
@@ -722,20 +764,26 @@ def join_framed_panels(items: list, grid: VoxelGrid) -> tuple[list, int]:
                 continue
             if not _bordered_all_round(index[id(p)], lo, hi, ok, p.axis, grid.pitch_mm):
                 continue
-            group = _framed_group(p, out, grid.pitch_mm)
-            if group is None:
+            got = _framed_group(p, out, grid.pitch_mm)
+            if got is None:
                 continue
-            lo = np.min([q.lo for q in group], axis=0)
-            hi = np.max([q.hi for q in group], axis=0)
-            lo_mm = np.min([q.lo_mm for q in group], axis=0)
-            hi_mm = np.max([q.hi_mm for q in group], axis=0)
-            one = _reboxed(p, filled, lo, hi, kind=PANEL_KIND[p.axis], surface_only=False,
+            group, (rlo, rhi), cuts = got
+            t = p.axis
+            lo_mm, hi_mm = rlo.copy(), rhi.copy()
+            lo_mm[t] = min(q.lo_mm[t] for q in group)
+            hi_mm[t] = max(q.hi_mm[t] for q in group)
+            lo = np.rint((lo_mm - grid.origin_mm) / grid.pitch_mm).astype(int)
+            hi = np.rint((hi_mm - grid.origin_mm) / grid.pitch_mm).astype(int)
+            lo[t] = min(q.lo[t] for q in group)
+            hi[t] = max(q.hi[t] for q in group)
+            one = _reboxed(p, filled, lo, hi, kind=PANEL_KIND[t], surface_only=False,
                            lo_mm=tuple(float(v) for v in lo_mm),
                            hi_mm=tuple(float(v) for v in hi_mm), segments=())
+            rest = [_beyond_cut(q, c, e, at, grid, filled) for q, c, e, at in cuts]
             gone = {id(q) for q in group}
-            out = [one if q is p else q for q in out if q is p or id(q) not in gone]
+            out = [one if q is p else q for q in out if q is p or id(q) not in gone] + rest
             fronts.append(one)
-            joined += len(group) - 1
+            joined += len(group) - 1 - len(rest)
             changed = True
             break
     if fronts:
