@@ -832,16 +832,18 @@ def test_a_frame_and_panel_front_lexes_as_one_panel_and_a_flush_front_does_not(r
         assert not framed and len(fronts) > 2
 
 
-def test_a_framed_cabinet_makes_a_kit_of_its_doors_and_its_plinth(tmp_path):
+@pytest.mark.parametrize("drawer", [False, True])
+def test_a_framed_cabinet_makes_a_kit_of_its_fronts_and_its_plinth(drawer, tmp_path):
     # the kickboard under the bottom reads to the grammar like a low front with nothing on
-    # it; the expert rules make it the plinth
+    # it; the expert rules make it the plinth, and the bare framed drawer front, wider than
+    # any door, a drawer
     from conftest import _kit_for
     path = tmp_path / "framed.obj"
-    _box_soup(_framed_cabinet(5.0, drawer=False)).export(path)
+    _box_soup(_framed_cabinet(5.0, drawer=drawer)).export(path)
     _, kit, err = _kit_for(str(path), "auto", "mm")
     assert err is None, err
     roles = sorted(p.role for p in kit.parts if p.role in ("fdoor", "fdrawer", "plinth", "v"))
-    assert roles == ["fdoor", "fdoor", "plinth", "v", "v"], roles
+    assert roles == ["fdoor", "fdoor"] + ["fdrawer"] * drawer + ["plinth", "v", "v"], roles
     side = next(p for p in kit.parts if p.role == "v")
     depth, height = sorted(side.size_mm)[1:]
     assert abs(depth - 400) < 2.5 and abs(height - 1200) < 1, side.size_mm
