@@ -1406,7 +1406,7 @@ def verify(drafts: list[Draft], config: Config, object_type: str, diags: list) -
         if max(hs) - min(hs) > 0.5:
             _diag(diags, "W201", f"the sides differ in height ({min(hs):.0f} to {max(hs):.0f} mm)",
                   [d.key for d in sides])
-    shelves = sorted([d for d in drafts if d.name in ("shelf", "hutch-shelf")],
+    shelves = sorted([d for d in drafts if d.name in ("shelf", "fixed-shelf", "hutch-shelf")],
                      key=lambda d: d.lo[2])
     for d in shelves:
         span = float(d.size[0])
