@@ -555,8 +555,6 @@ def drop_contained(items: list, filled: np.ndarray, share: float = CONTAINED_SHA
     return kept, len(items) - len(kept)
 
 
-
-
 FRAME_SHARE = 0.35  # a stile or rail is at most this share of its front's width or height
 FRAME_COVER = 0.9  # the frame and its panels fill at least this share of the front's rectangle
 FRAME_DEPTH = 3.0  # a frame member is at most this many times as thick as the panel it holds
@@ -591,8 +589,8 @@ def _framed_group(p: Primitive, items: list, pitch: float):
     pieces of its layer border it on all four sides (on three, where it reaches as far as
     the stiles on the fourth: its box grew over a rail there), they and what lies between
     them fill a rectangle (FRAME_COVER), each border is a narrow flat strip of it
-    (FRAME_SHARE, no thicker than it is wide), and ``p`` is set back from the frame's face on at least one
-    side (RECESS_MM): a flush panel between flush pieces is a front among fronts (a
+    (FRAME_SHARE, no thicker than it is wide), and ``p`` is set back from the frame's face
+    on at least one side (RECESS_MM): a flush panel between flush pieces is a front among fronts (a
     sideboard's drawers between its doors).  Boxes are the refined ones (mm)."""
     t = p.axis
     u, w = (a for a in range(3) if a != t)
@@ -697,27 +695,24 @@ def _cut_to_fronts(q: Primitive, fronts: list, grid: VoxelGrid, filled) -> Primi
         rects = [(_mm(g)[0][o], _mm(g)[1][o]) for g in layer]
         if _covered_share(rects, qlo[o], qhi[o]) < 0.5:
             continue
-        lo, hi = list(q.lo), list(q.hi)
-        lo_mm, hi_mm = list(qlo), list(qhi)
-        if end == 0:
-            lo_mm[t] = face
-            lo[t] = int(np.floor((face - grid.origin_mm[t]) / pitch + 1e-6))
-        else:
-            hi_mm[t] = face
-            hi[t] = int(np.ceil((face - grid.origin_mm[t]) / pitch - 1e-6))
-        return _reboxed(q, filled, lo, hi, lo_mm=tuple(lo_mm), hi_mm=tuple(hi_mm))
+        return _beyond_cut(q, t, 1 - end, face, grid, filled, keep_layer=True)
     return q
 
 
-def _beyond_cut(q: Primitive, c: int, e: int, at: float, grid: VoxelGrid, filled) -> Primitive:
-    """The part of q past ``at`` (mm) along axis c, on its high side (e = 1) or low side."""
+def _beyond_cut(q: Primitive, c: int, e: int, at: float, grid: VoxelGrid, filled,
+                keep_layer: bool = False) -> Primitive:
+    """The part of q past ``at`` (mm) along axis c, on its high side (e = 1) or low side.
+    Its voxel box ends at the voxel boundary nearest ``at``, or, with ``keep_layer``, keeps
+    the voxel layer ``at`` lies in."""
     lo, hi = list(q.lo), list(q.hi)
     lo_mm, hi_mm = list(q.lo_mm), list(q.hi_mm)
-    k = int(np.rint((at - grid.origin_mm[c]) / grid.pitch_mm))
+    x = (at - grid.origin_mm[c]) / grid.pitch_mm
     if e:
-        lo[c], lo_mm[c] = k, at
+        lo[c] = int(np.floor(x + 1e-6)) if keep_layer else int(np.rint(x))
+        lo_mm[c] = at
     else:
-        hi[c], hi_mm[c] = k, at
+        hi[c] = int(np.ceil(x - 1e-6)) if keep_layer else int(np.rint(x))
+        hi_mm[c] = at
     return _reboxed(q, filled, lo, hi, lo_mm=tuple(lo_mm), hi_mm=tuple(hi_mm))
 
 
@@ -755,14 +750,14 @@ def join_framed_panels(items: list, grid: VoxelGrid) -> tuple[list, int]:
         changed = False
         usable = [q.shape == "box" and q.lo_mm is not None
                   and q.kind not in ("handle", "wheel", "disc") for q in out]
-        lo = np.array([q.lo_mm if u else (0.0, 0.0, 0.0) for q, u in zip(out, usable)], float)
-        hi = np.array([q.hi_mm if u else (0.0, 0.0, 0.0) for q, u in zip(out, usable)], float)
+        box_lo = np.array([q.lo_mm if u else (0.0, 0.0, 0.0) for q, u in zip(out, usable)], float)
+        box_hi = np.array([q.hi_mm if u else (0.0, 0.0, 0.0) for q, u in zip(out, usable)], float)
         ok = np.array(usable, dtype=bool)
         index = {id(q): i for i, q in enumerate(out)}
         for p in sorted(out, key=lambda q: (-q.voxels, q.id)):
             if p.kind not in PANEL_KIND.values() or p.shape != "box" or p.lo_mm is None:
                 continue
-            if not _bordered_all_round(index[id(p)], lo, hi, ok, p.axis, grid.pitch_mm):
+            if not _bordered_all_round(index[id(p)], box_lo, box_hi, ok, p.axis, grid.pitch_mm):
                 continue
             got = _framed_group(p, out, grid.pitch_mm)
             if got is None:
@@ -790,6 +785,7 @@ def join_framed_panels(items: list, grid: VoxelGrid) -> tuple[list, int]:
         mine = {id(f) for f in fronts}
         out = [q if id(q) in mine else _cut_to_fronts(q, fronts, grid, filled) for q in out]
     return out, joined
+
 
 def drop_separate_objects(items: list, grid: VoxelGrid, share: float = 0.02):
     """Primitives that touch nothing of the piece (a vase or a box of books standing in a
