@@ -580,7 +580,7 @@ def _covered_share(rects: list, lo: np.ndarray, hi: np.ndarray) -> float:
     return float(area[covered].sum() / max(float(np.prod(hi - lo)), 1e-9))
 
 
-def _framed_group(p: Primitive, items: list, pitch: float):
+def _framed_group(p: Primitive, items: list, pitch: float, solid=None):
     """The frame around panel ``p`` and everything it frames: (the pieces, the front's
     rectangle (lo, hi in mm), the cuts of stiles running on past it), or None.
 
@@ -591,7 +591,12 @@ def _framed_group(p: Primitive, items: list, pitch: float):
     them fill a rectangle (FRAME_COVER), each border is a narrow flat strip of it
     (FRAME_SHARE, no thicker than it is wide), and ``p`` is set back from the frame's face
     on at least one side (RECESS_MM): a flush panel between flush pieces is a front among fronts (a
-    sideboard's drawers between its doors).  Boxes are the refined ones (mm)."""
+    sideboard's drawers between its doors).  Boxes are the refined ones (mm).
+
+    A rail the lexer gave to the board the front rests on (the bottom rail of a hutch's
+    doors, in one with the hutch's shelf behind them) leaves a gap between the panel and
+    the stiles' level ends: with ``solid`` (the filled share of a box in mm) the gap counts
+    as that rail when it is solid across the panel's width in the frame's layer."""
     t = p.axis
     u, w = (a for a in range(3) if a != t)
     plo, phi = _mm(p)
@@ -618,23 +623,62 @@ def _framed_group(p: Primitive, items: list, pitch: float):
     missing = [(a, e) for a in (u, w) for e in (0, 1) if (a, e) not in ring]
     if len(missing) > 1:
         return None
+    rlo, rhi = plo.copy(), phi.copy()
+    absorbed = []  # the rectangle of a rail another part took, (lo, hi) across u, w
     if missing:
         # a rail the panel's box grew over (its middle layer is the panel's): the panel
         # reaches the frame's edge there, as far as the stiles on either side of it
         (a, e), = missing
         b = w if a == u else u
-        ends = [(_mm(q)[1][a] if e else _mm(q)[0][a]) for q in ring[(b, 0)] + ring[(b, 1)]]
+        stiles = ring[(b, 0)] + ring[(b, 1)]
+        ends = [(_mm(q)[1][a] if e else _mm(q)[0][a]) for q in stiles]
         edge = phi[a] if e else plo[a]
         if any(abs(x - edge) > pitch for x in ends):
-            return None
-    # the front's rectangle: out to the borders' outer edges, the panel's edge where it is
-    # its own border
-    rlo, rhi = plo.copy(), phi.copy()
+            end = max(ends) if e else min(ends)
+            if solid is None or any(abs(x - end) > pitch for x in ends):
+                return None
+            blo, bhi = plo.copy(), phi.copy()
+            blo[a], bhi[a] = (phi[a], end) if e else (end, plo[a])
+            # in the layer of the rail opposite (rails may be thinner than stiles)
+            like = ring.get((a, 1 - e), stiles)
+            blo[t] = min(_mm(q)[0][t] for q in like)
+            bhi[t] = max(_mm(q)[1][t] for q in like)
+            if (bhi[a] - blo[a] > FRAME_SHARE * (max(end, phi[a]) - min(end, plo[a]))
+                    or solid(blo, bhi) < FRAME_COVER):
+                return None
+            if e:
+                rhi[a] = end
+            else:
+                rlo[a] = end
+            absorbed.append((blo[[u, w]], bhi[[u, w]]))
+    # a stile two fronts share (the meeting stiles of a pair of doors, drawn as one piece)
+    # has another panel of this one's layer against its far edge: this front takes the
+    # half on its side, up to the stile's middle
+    shared: dict = {}
+    for (a, e), side in ring.items():
+        b = w if a == u else u
+        for q in side:
+            qlo, qhi = _mm(q)
+            far = qlo[a] if e == 0 else qhi[a]
+            for r in pool:
+                if r is q or r.kind != p.kind:
+                    continue
+                rlo_, rhi_ = _mm(r)
+                near = rhi_[a] if e == 0 else rlo_[a]
+                along = min(rhi_[b], phi[b]) - max(rlo_[b], plo[b])
+                # r is a panel set back behind q as p is (q's twin stile is no panel)
+                if (abs(near - far) <= pitch and along >= 0.5 * (phi[b] - plo[b])
+                        and abs(rlo_[t] - plo[t]) <= pitch and abs(rhi_[t] - phi[t]) <= pitch
+                        and (rlo_[t] - qlo[t] >= RECESS_MM or qhi[t] - rhi_[t] >= RECESS_MM)):
+                    shared[id(q)] = 0.5 * (qlo[a] + qhi[a])
+                    break
+    # the front's rectangle: out to the borders' outer edges (a shared stile's middle),
+    # the panel's edge where it is its own border
     for (a, e), side in ring.items():
         if e:
-            rhi[a] = max(_mm(q)[1][a] for q in side)
+            rhi[a] = max(shared.get(id(q), _mm(q)[1][a]) for q in side)
         else:
-            rlo[a] = min(_mm(q)[0][a] for q in side)
+            rlo[a] = min(shared.get(id(q), _mm(q)[0][a]) for q in side)
     frame = list({id(q): q for side in ring.values() for q in side}.values())
     for (a, end), side in ring.items():
         border = plo[a] - rlo[a] if end == 0 else rhi[a] - phi[a]
@@ -651,14 +695,14 @@ def _framed_group(p: Primitive, items: list, pitch: float):
         for c in (u, w):
             for e, past in ((0, rlo[c] - qlo[c]), (1, qhi[c] - rhi[c])):
                 if past > pitch:
-                    if (c, e) in ring and q in ring[(c, e)]:
+                    if (c, e) in ring and q in ring[(c, e)] and id(q) not in shared:
                         return None  # a border running on outwards: not this front's
                     cuts.append((q, c, e, float(rhi[c] if e else rlo[c])))
     cut_ids = {id(q) for q, *_ in cuts}
     group = [p] + [q for q in pool if id(q) in cut_ids or all(
         _mm(q)[0][c] >= rlo[c] - pitch and _mm(q)[1][c] <= rhi[c] + pitch for c in (u, w))]
     rects = [(np.maximum(_mm(q)[0][[u, w]], rlo[[u, w]]), np.minimum(_mm(q)[1][[u, w]], rhi[[u, w]]))
-             for q in group]
+             for q in group] + absorbed
     if _covered_share(rects, rlo[[u, w]], rhi[[u, w]]) < FRAME_COVER:
         return None
     flo = min(_mm(q)[0][t] for q in frame)
@@ -742,6 +786,15 @@ def join_framed_panels(items: list, grid: VoxelGrid) -> tuple[list, int]:
     it of one sheet, as a flat-pack maker would.  Needs the boxes refined onto the mesh
     (the recess is finer than a voxel).  Returns (items, pieces joined away)."""
     filled = np.asarray(grid.filled)
+
+    def solid(lo_mm, hi_mm) -> float:
+        # the voxels whose centres lie in the box
+        lo = np.rint((np.asarray(lo_mm) - grid.origin_mm) / grid.pitch_mm).astype(int)
+        hi = np.rint((np.asarray(hi_mm) - grid.origin_mm) / grid.pitch_mm).astype(int)
+        lo, hi = np.clip(lo, 0, filled.shape), np.clip(np.maximum(hi, lo + 1), 0, filled.shape)
+        box = filled[tuple(slice(a, b) for a, b in zip(lo, hi))]
+        return float(box.mean()) if box.size else 0.0
+
     out = list(items)
     fronts: list = []
     joined = 0
@@ -759,7 +812,7 @@ def join_framed_panels(items: list, grid: VoxelGrid) -> tuple[list, int]:
                 continue
             if not _bordered_all_round(index[id(p)], box_lo, box_hi, ok, p.axis, grid.pitch_mm):
                 continue
-            got = _framed_group(p, out, grid.pitch_mm)
+            got = _framed_group(p, out, grid.pitch_mm, solid)
             if got is None:
                 continue
             group, (rlo, rhi), cuts = got
