@@ -16,6 +16,7 @@ prints what changed against such a file.
 from __future__ import annotations
 
 import argparse
+import os
 import csv
 import hashlib
 import json
@@ -84,7 +85,7 @@ def model_path(name: str) -> tuple[Path, str]:
 def load_model(name: str, ftype: str):
     """The (cached) analysis of the model called NAME (see model_path) for type FTYPE."""
     path, units = model_path(name)
-    return analysis({"path": str(path), "units": units}, ftype)
+    return analysis({"path": str(path), "units": units, "up": os.environ.get("UP", "auto")}, ftype)
 
 
 def truth_check(m: dict, res) -> str:
@@ -109,11 +110,12 @@ def _parse_typed(m: dict, ftype: str):
 def _restand(m: dict, ftype: str, a, res, dt):
     """As pipeline._restand: the first next best up axis that gives a derivation."""
     from flatpack import parse as parse_mod
-    from flatpack.pipeline import UP_RETRY_PARSE_S
+    from flatpack.pipeline import retry_budget_s
     for rank in range(1, a.placed.up_alternatives + 1 if m.get("up", "auto") == "auto" else 1):
         alt = analysis(m, ftype, rank)
         t0 = time.perf_counter()
-        alt_res = parse_mod.parse(alt, ftype, time_limit_s=UP_RETRY_PARSE_S)
+        alt_res = parse_mod.parse(alt, ftype,
+                                  time_limit_s=retry_budget_s(a.placed.up_alternatives))
         dt += time.perf_counter() - t0
         if alt_res.ok:
             return alt, alt_res, dt

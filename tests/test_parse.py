@@ -246,6 +246,54 @@ def test_a_leg_is_not_a_trim_of_the_top():
     assert res.ok and {res.labels[k] for k in (2, 3, 4, 5)} == {"leg"}
 
 
+# a desk on two side panels, each with its rounded front edge lexed as a strip of its own;
+# a hutch on the top, one shelf in its left cell and two, one above the other, in its
+# right; a case hung under the top: its wall and its bottom (voxels of 10 mm)
+HUTCH_DESK = [
+    ("h", (0, 0, 70), (120, 40, 72)),        # 1 top
+    ("v", (0, 2, 0), (2, 40, 70)),           # 2 side left
+    ("v", (118, 2, 0), (120, 40, 70)),       # 3 side right
+    ("block", (0, 0, 0), (2, 2, 70)),        # 4 front edge of the left side
+    ("block", (118, 0, 0), (120, 2, 70)),    # 5 front edge of the right side
+    ("v", (0, 22, 72), (2, 40, 110)),        # 6 hutch side left
+    ("v", (118, 22, 72), (120, 40, 110)),    # 7 hutch side right
+    ("h", (0, 22, 110), (120, 40, 112)),     # 8 hutch top
+    ("v", (59, 22, 72), (61, 40, 110)),      # 9 hutch divider
+    ("h", (2, 22, 90), (59, 40, 92)),        # 10 left cell's shelf
+    ("h", (61, 22, 84), (118, 40, 86)),      # 11 right cell's lower shelf
+    ("h", (61, 22, 98), (118, 40, 100)),     # 12 right cell's upper shelf
+    ("v", (80, 2, 50), (82, 40, 70)),        # 13 wall of the case under the top
+    ("h", (82, 2, 48), (118, 40, 50)),       # 14 the case's bottom
+]
+
+
+def test_a_desk_with_edge_strips_and_a_hutch_cell_of_two_shelves():
+    # the strips are the sides' edges, not legs of their own; two shelves may stand one
+    # above the other in a hutch cell, and both are the hutch's
+    graph = graph_from_boxes(HUTCH_DESK).main
+    assert P.edge_strips(graph) == {4: 2, 5: 3}
+    res = P.parse_graph(load_grammar(GRAMMAR_DIR / "table-3d.toml"), graph, _budget())
+    assert res.ok, res.reason
+    want = {1: "tabletop", 2: "side", 3: "side", 4: P.TRIM, 5: P.TRIM, 6: "hutch-side",
+            7: "hutch-side", 8: "hutch-top", 9: "hutch-divider", 10: "hutch-shelf",
+            11: "hutch-shelf", 12: "hutch-shelf", 13: "case-side", 14: "shelf"}
+    assert res.labels == want, res.labels
+
+
+def test_the_top_is_taken_first_and_no_other_board_stands_for_it_after():
+    # the tabletop is made once: a case wall hangs from it, not from a hutch shelf that
+    # could have been a top by its kind; and a state that used up every board able to be
+    # the top is dead at once
+    g = load_grammar(GRAMMAR_DIR / "table-3d.toml")
+    tr = P.Tracer(g, graph_from_boxes(HUTCH_DESK).main, _budget())
+    assert "top" in tr.unique_roles and [s for s, _, _ in tr.goals] == ["T"]
+    assert tr.rules[0].lhs == "T"
+    nodes = tr.initial()
+    rest = {k: v for k, v in nodes.items() if k != 1}
+    assert tr.goal_dead(P.State(rest))  # no board left that could be the top
+    assert not tr.goal_dead(P.State(nodes))
+
+
 def _thin(graph, ids, fill=0.05):
     """The graph with the given primitives thinly filled (curved pieces in their boxes)."""
     from dataclasses import replace

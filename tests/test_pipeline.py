@@ -14,6 +14,7 @@ from conftest import EXAMPLES, SHARED, example_generator, manifest, needs_shared
 from flatpack import catalog
 from flatpack.mesh_io import load_mesh
 from flatpack.orient import OrientOptions, orient
+from flatpack.parse import TRIM as P_TRIM
 from flatpack.pipeline import AnalysisOptions, analyse
 from flatpack.records import MeshInput, PlacedMesh, frozen_array
 from flatpack.voxelize import surface_voxels, voxelize
@@ -394,6 +395,34 @@ def test_a_desk_lying_on_its_side_is_stood_on_the_axis_that_parses():
         assert a.parse.ok and a.parse.furniture_type == "table", a.parse.reason
         assert a.placed.extents_mm[2] == pytest.approx(950, rel=0.05)  # the hutch stands up
         assert any("next best guess" in e for e in a.placed.scale_evidence)
+
+
+@needs_shared()
+def test_a_desk_lying_on_its_back_is_stood_up_and_parsed_as_a_desk():
+    # psb m769 lies on its back in its file: its flat back up reads as a coffee table's
+    # top, and its true up scores far below.  The up axes with any evidence for them are
+    # tried in turn; standing, it is a desk on two side panels, the rounded front edge of
+    # each a strip of it, with a hutch on the top and an open case under it
+    a = analyse(SHARED / "psb_m769.off", AnalysisOptions(furniture_type="table"))
+    assert a.parse.ok, a.parse.reason
+    assert a.placed.up == "y" and any("next best guess" in e for e in a.placed.scale_evidence)
+    labels = set(a.parse.labels.values())
+    assert {"side", "hutch-side", "hutch-shelf", "case-side", P_TRIM} <= labels, labels
+    assert not labels & {"leg", "spindle", "foot"}, labels
+
+
+@needs_shared()
+def test_the_fronts_of_a_hutch_are_its_doors_and_the_one_under_the_top_a_drawer():
+    # psb m768: two doors in the hutch, a drawer with its handle in the case under the top
+    a = analyse(SHARED / "psb_m768.off", AnalysisOptions(furniture_type="table"))
+    assert a.parse.ok, a.parse.reason
+    prims = {p.id: p for p in a.primitives.items}
+    top = next(prims[k] for k, v in a.parse.labels.items() if v == "tabletop")
+    fronts = {k: v for k, v in a.parse.labels.items() if v in ("door", "drawer")}
+    above = sorted(v for k, v in fronts.items() if prims[k].lo_mm[2] > top.hi_mm[2] - 1)
+    below = sorted(v for k, v in fronts.items() if prims[k].lo_mm[2] <= top.hi_mm[2] - 1)
+    assert above == ["door", "door"] and below == ["drawer"], fronts
+    assert sorted(a.parse.labels.values()).count("handle") == 3
 
 
 @needs_shared()
@@ -830,6 +859,23 @@ def test_a_frame_and_panel_front_lexes_as_one_panel_and_a_flush_front_does_not(r
             [(p.lo_mm, p.hi_mm) for p in carcass]
     else:
         assert not framed and len(fronts) > 2
+
+
+@needs_shared()
+def test_framed_doors_sharing_a_stile_and_resting_on_a_shelf_lex_as_one_panel_each():
+    # psb m770's hutch: four framed doors in two cupboards.  The two doors meeting across
+    # the hutch's divider are drawn with one stile for both, and every door's bottom rail
+    # is in one piece with the shelf it closes onto.  Each door is still one front.
+    a = analyse(SHARED / "psb_m770.off", AnalysisOptions(furniture_type="table"),
+                structural=False)
+    doors = sorted((round(p.lo_mm[0]), round(p.hi_mm[0] - p.lo_mm[0]), round(p.hi_mm[2] - p.lo_mm[2]))
+                   for p in a.primitives.items
+                   if p.kind == "f" and p.lo_mm[2] > 700 and p.hi_mm[2] - p.lo_mm[2] > 150
+                   and p.hi_mm[1] < 20)
+    assert len(doors) == 4, doors
+    assert all(150 < w < 180 and 190 < h < 210 for _, w, h in doors), doors
+    # side by side across the width, the shared stile split between its two doors
+    assert all(abs(b[0] - (a_[0] + a_[1])) < 3 for a_, b in zip(doors, doors[1:])), doors
 
 
 @pytest.mark.parametrize("drawer", [False, True])

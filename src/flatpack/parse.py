@@ -275,13 +275,14 @@ class State:
     """One state of the search: the current nodes, with the lookups the matcher repeats
     (candidates per symbol, neighbours, nearest node per side) computed once."""
 
-    __slots__ = ("nodes", "cand", "nb", "near")
+    __slots__ = ("nodes", "cand", "nb", "near", "held")
 
     def __init__(self, nodes: dict):
         self.nodes = nodes
         self.cand: dict = {}
         self.nb: dict = {}
         self.near: dict = {}
+        self.held: dict = {}  # unique role -> some nonterminal already holds it
 
 
 class Tracer:
@@ -329,6 +330,14 @@ class Tracer:
         self.stable_leaf: set = set()
         self.leaf_only: set = set()
         self.relaxed = False  # relations that may still come true count as true
+        self.goals = self._leaf_goals()
+        # the needed leaf-made nodes first (the top): once the top is made, no other
+        # board still stands for it, and whatever hangs from it has one place to hang
+        goal_syms = {sym for sym, _, _ in self.goals}
+        self.all_rules = tuple(sorted(self.all_rules, key=lambda r: r.lhs not in goal_syms))
+        self.rules = self.all_rules
+        self.unique_roles = self._unique_roles()
+        self._state: State | None = None  # the state relations are being tested in
 
     def _together(self) -> set:
         """Pairs of nonterminals that can stand side by side in one sentential form: some
@@ -353,6 +362,71 @@ class Tracer:
                 for b in subs[i + 1:]:
                     pairs |= {frozenset((x, y)) for x in a for y in b}
         return pairs
+
+    def _unique_roles(self) -> set:
+        """Terminal symbols a derivation holds at most once (the tabletop): once a
+        nonterminal holds one, no other primitive may still stand for it in a relation
+        (the hutch's shelf is no top for a case wall to hang from)."""
+        occ = {self.g.start: 1}  # an upper bound of each symbol's count, 2 meaning many
+        for _ in range(len(self.nonterminals) + 2):
+            new = {self.g.start: 1}
+            for lhs in {r.lhs for r in self.rules}:
+                n = occ.get(lhs, 0)
+                if not n:
+                    continue
+                most: dict = {}
+                for r in self.rules:
+                    if r.lhs != lhs:
+                        continue
+                    syms = [x for _, x in r.rhs]
+                    for x in set(syms):
+                        k = 2 if r.collect else syms.count(x)
+                        most[x] = max(most.get(x, 0), k)
+                for x, k in most.items():
+                    new[x] = min(2, new.get(x, 0) + n * k)
+            if new == occ:
+                break
+            occ = new
+        return {x for x, n in occ.items() if n == 1 and x not in self.nonterminals}
+
+    def _held(self, sym: str) -> bool:
+        st = self._state
+        if st is None:
+            return False
+        got = st.held.get(sym)
+        if got is None:
+            got = any(not n.terminal and sym in n.roles for n in st.nodes.values())
+            st.held[sym] = got
+        return got
+
+    def _leaf_goals(self) -> list:
+        """The nonterminals every derivation needs (on the right of every start rule) that
+        only leaf rules make (the tabletop): [(symbol, its rules)]."""
+        starts = [r for r in self.rules if r.lhs == self.g.start]
+        need = set.intersection(*[{s for n, s in r.rhs if n not in r.optional} for r in starts]) \
+            if starts else set()
+        out = []
+        for sym in sorted(need & self.nonterminals):
+            rules = [r for r in self.rules if r.lhs == sym]
+            if rules and all(s not in self.nonterminals for r in rules for _, s in r.rhs):
+                out.append((sym, rules, frozenset(s for r in rules for _, s in r.rhs)))
+        return out
+
+    def goal_dead(self, st: State) -> bool:
+        """Is a needed leaf-made nonterminal (the tabletop) neither made nor still makeable?
+        Taking the only board that could be the top as a pedestal's bottom leaves a
+        state no derivation completes; without this test the search explores every way
+        of reducing the rest before it finds out."""
+        for _sym, rules, roles in self.goals:
+            if any(not n.terminal and not roles.isdisjoint(n.roles) for n in st.nodes.values()):
+                continue  # made, and maybe taken into a larger node already
+            self.relaxed = True
+            try:
+                if not any(next(iter(self.matches(r, st)), None) is not None for r in rules):
+                    return True
+            finally:
+                self.relaxed = False
+        return False
 
     def apart(self, nodes, made: PNode) -> bool:
         """Does the node just made stand beside a nonterminal it never can?"""
@@ -657,6 +731,7 @@ class Tracer:
     def relation(self, r, assign, st) -> bool:
         if self.relaxed and r.name not in self.MONOTONE:
             return True
+        self._state = st
         g = self.geo
         a = [assign[n] for n in r.nodes]
         lit = r.literals
@@ -746,16 +821,26 @@ class Tracer:
                     return any((n.hi[k] - n.lo[k]) >= 3 * (node.hi[k] - node.lo[k]) for k in (0, 1))
             else:
                 # a neighbour below a quarter deeper or more: a hutch on the back of a desk
-                # top, not the upper frame of a table as deep as its lower shelf
+                # top, not the upper frame of a table as deep as its lower shelf.  A side
+                # that slopes back (deep at the desk top, shallow at the hutch's top) is
+                # as deep as it is on average: its area over its height
+                depth = self._mean_depth(node)
+
                 def fits(n):
-                    return node.hi[1] - node.lo[1] <= 0.75 * (n.hi[1] - n.lo[1])
+                    return depth <= 0.75 * (n.hi[1] - n.lo[1])
             return any(sym_ok(n) and g.below(n, node) and fits(n)
                        for n in self.neighbours(st, node))
         if name == "under":
             node = a[0]
             sym_ok = self._sym_test(lit[0])
-            return any(n.nid != node.nid and sym_ok(n) and n.c[2] > node.hi[2]
-                       and g.overlaps(node, n, 0) and g.overlaps(node, n, 1)
+            # lower, reaching no higher than its upper face, and overlapping it across x
+            # and across y or meeting it there (a drawer front flush in front of the
+            # top's edge, covering it, is under the top)
+            return any(n.nid != node.nid and sym_ok(n) and n.c[2] > node.c[2]
+                       and node.hi[2] <= n.hi[2] + g.tol
+                       and g.overlaps(node, n, 0)
+                       and (g.overlaps(node, n, 1) or max(node.lo[1], n.lo[1])
+                            - min(node.hi[1], n.hi[1]) <= g.tol)
                        for n in st.nodes.values())
         if name in ("holds", "holds_none"):
             return self._holds(a, lit[0], assign, st)
@@ -819,6 +904,20 @@ class Tracer:
                         for n in self.neighbours(st, node))
             return found if name == "has_neighbour" else not found
         raise AssertionError(name)
+
+    def _mean_depth(self, node: PNode) -> float:
+        """The depth (y) of a node's pieces, on average over its height: each piece's box
+        depth times its fill, weighted by its height."""
+        prims = self.graph.primitives
+        height = node.hi[2] - node.lo[2]
+        if not node.prims or height <= 0:
+            return node.hi[1] - node.lo[1]
+        area = 0.0
+        for pid in node.prims:
+            p = prims.by_id(pid)
+            lo, hi = prims.box_mm(p)
+            area += p.fill * (hi[1] - lo[1]) * (hi[2] - lo[2])
+        return min(node.hi[1] - node.lo[1], area / height)
 
     def _holds(self, a: list, symbol: str, assign: dict, st: State) -> bool:
         """``holds(x, l, r, symbol)``: no node of symbol but x lies between the walls l
@@ -929,9 +1028,11 @@ class Tracer:
             sup = self.g.super_of(symbol)
             kinds = self.kinds_of
 
+            unique = sup in self.unique_roles
+
             def got(n):
                 if n.terminal:
-                    return sup in kinds.get(n.sym, ())
+                    return sup in kinds.get(n.sym, ()) and not (unique and self._held(sup))
                 return sup in n.roles
         self._symtest[symbol] = got
         return got
@@ -1081,7 +1182,7 @@ class Tracer:
                     continue
                 nst = State(new)
                 if (not self.alive(nst, app.made) or self.dead_around(nst, app.made)
-                        or self.leaf_dead(nst) is not None):
+                        or self.leaf_dead(nst) is not None or self.goal_dead(nst)):
                     continue
                 found = self.solve(new, trail + [app], nst)
                 if found is not None:
@@ -1228,6 +1329,43 @@ def assembly_steps(trail: list[Applied], grammar: Grammar, keys: dict) -> list[l
     return steps
 
 
+def _continues(p, h) -> bool:
+    """p's box carries on h's: the same extent across two axes (within a voxel) and
+    against or into h along the third."""
+    same = [abs(p.lo[k] - h.lo[k]) <= 1 and abs(p.hi[k] - h.hi[k]) <= 1 for k in range(3)]
+    if sum(same) != 2:
+        return False
+    k = same.index(False)
+    return p.lo[k] <= h.hi[k] + 1 and p.hi[k] >= h.lo[k] - 1
+
+
+PANEL_KINDS = ("h", "v", "f")
+
+
+def edge_strips(graph: PrimitiveGraph, share: float = 0.2) -> dict:
+    """Pieces that are the edge of a panel, split off by the lexer (a rounded or sloped
+    front edge): a piece in the panel's plane, as long as the panel's edge and against
+    it, with at most ``share`` of its voxels.  They join the panel in every tier of the
+    search, as part of it: taken alone they would stand for legs or posts of their own.
+    Returns {strip primitive id: panel id}."""
+    prims = graph.primitives
+    by_id = {p.id: p for p in prims.items}
+    out = {}
+    for a, b in graph.contacts:
+        for q, h in ((a, b), (b, a)):
+            p, host = by_id[q], by_id[h]
+            if (host.kind not in PANEL_KINDS or p.voxels > share * host.voxels
+                    or not _continues(p, host)):
+                continue
+            thin = int(np.argmin(np.subtract(host.hi, host.lo)))
+            if abs(p.lo[thin] - host.lo[thin]) > 1 or abs(p.hi[thin] - host.hi[thin]) > 1:
+                continue  # across the panel's face, not in its plane
+            if q not in out or by_id[out[q]].voxels < host.voxels:
+                out[q] = h
+    # a strip's host is itself no strip
+    return {q: h for q, h in out.items() if h not in out}
+
+
 def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
                 tiny: float = 0.01) -> dict:
     """Small pieces that become part of a larger part they sit on: trims, caps, mouldings,
@@ -1341,7 +1479,10 @@ def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
             hosts = {q for q in hosts if by_id[q].fill >= THIN_FILL or by_id[q].kind != "block"} or hosts
         if not hosts:
             continue
-        host = max(hosts, key=lambda q: (size[q], -q))
+        # the part it carries on goes first: a piece as wide and as long as a neighbour,
+        # lying against its end or edge, is that part's edge strip (the rounded front
+        # edge of a desk side), whatever larger part it also touches
+        host = max(hosts, key=lambda q: (_continues(by_id[pid], by_id[q]), size[q], -q))
         if not small(pid, host):
             continue
         # a part it touches that is not small beside it holds it as much as the host
@@ -1408,6 +1549,7 @@ def parse_graph(grammar: Grammar, graph: PrimitiveGraph, budget: Budget) -> Pars
     tiers += [(has_fallback, "stuck"), (has_fallback, "small")]
     stuck: list = []
     attached: dict = {}
+    strips = edge_strips(graph)
     tracer = None
     best_tracer = None  # the tier that came nearest, for the failure report
     nodes = None
@@ -1426,6 +1568,10 @@ def parse_graph(grammar: Grammar, graph: PrimitiveGraph, budget: Budget) -> Pars
                     graph, {n.nid for n in stuck_now} - set(attached)).items() if t not in attached})
             if not attached:
                 continue
+        if strips:
+            attached = {t: h for t, h in attached.items() if t not in strips and h not in strips}
+            attached.update({t: attached.get(h, h) for t, h in strips.items()})
+        if attached:
             nodes = tracer.attach(nodes, attached)
             # what each part may be is decided again on the parts with their trims
             left_stuck = tracer.untakeable(nodes)

@@ -16,10 +16,17 @@ from .records import ContactGraphs, MeshInput, PlacedMesh, Primitives, VoxelGrid
 log = logging.getLogger(__name__)
 
 
-# the parse time (CPU seconds) of each retry on a next best up axis: a model stood up
-# rightly parses fast (a grid bookcase of 30 parts, psb m849, in 0.3 to 0.5 s), and a
-# model that parses on no axis must not take much longer than one search
+# the parse time (CPU seconds) of the retries on the next best up axes, shared out
+# between them: a model stood up rightly parses fast (a grid bookcase of 30 parts, psb
+# m849, in 0.3 to 0.5 s), and a model that parses on no axis must not take much longer
+# than one search
 UP_RETRY_PARSE_S = 1.0
+
+
+def retry_budget_s(alternatives: int) -> float:
+    """The parse time of each retry when ``alternatives`` next best up axes are tried:
+    an equal share of the retry time."""
+    return UP_RETRY_PARSE_S / max(1, alternatives)
 
 
 @dataclass(frozen=True)
@@ -105,7 +112,7 @@ def _restand(mesh, options, furniture_type, result: Analysis, timer, seen) -> An
     axes that gives one, or ``result``."""
     for rank in range(1, result.placed.up_alternatives + 1):
         alt = _analyse_up(mesh, replace(options, up_rank=rank), furniture_type, timer,
-                          True, seen, UP_RETRY_PARSE_S)
+                          True, seen, retry_budget_s(result.placed.up_alternatives))
         if alt.parse.ok:
             log.info("stood on its next best up axis %s: the best gave no derivation",
                      alt.placed.up)
