@@ -899,7 +899,16 @@ class Tracer:
                 ax = lit[1]
                 sides = {"x": ("left", "right"), "y": ("front", "back"), "z": ("below", "above")}[ax]
                 near = [n for n in self.neighbours(st, node) if n.nid not in matched and sym_ok(n)]
-                return all(any(SIDE_TEST[s](g, node, n) for n in near) for s in sides)
+                # beside it at its height (across z, at its width): a board lying on the
+                # walls' ends is not between them
+                k = 0 if ax == "z" else 2
+
+                def level_with(n):
+                    if node.hi[k] - node.lo[k] < g.tol:  # a thin board: its middle
+                        return n.lo[k] - 1.0 <= node.c[k] <= n.hi[k] + 1.0
+                    return g.overlaps(node, n, k)
+                return all(any(SIDE_TEST[s](g, node, n) and level_with(n) for n in near)
+                           for s in sides)
             found = any(sym_ok(n) and SIDE_TEST[lit[1]](g, node, n)
                         for n in self.neighbours(st, node))
             return found if name == "has_neighbour" else not found
@@ -1688,7 +1697,7 @@ def parse(analysis, furniture_type: str = "auto", grammars: list[Grammar] | None
 
     With ``--type auto`` every grammar is tried; when several parse, the tie is
     broken by the model's proportions against real products of each type, then
-    by fewer completed parts (docs/parsing.md).  The search is bounded by
+    by fewer completed parts (docs/grammars.md).  The search is bounded by
     ``max_steps`` matching steps per grammar and ``time_limit_s`` CPU seconds in all
     (shared out between the grammars), and fails cleanly at the limit.
     """
