@@ -369,3 +369,76 @@ def test_a_front_wider_than_any_door_and_its_hinges_span_is_a_drawer():
     classify_fronts([wide, tall, square], [])
     assert wide.name == "drawer" and "hinges could span" in wide.evidence[-1]
     assert tall.name == "door" and square.name == "door"
+
+
+def _draft(key, name, lo, hi, thin):
+    from flatpack.infer import Draft
+    lo, hi = np.array(lo, float), np.array(hi, float)
+    return Draft(key=key, name=name, role=name, lo=lo, hi=hi,
+                 thickness_mm=float((hi - lo)[thin]), thin_axis=thin)
+
+
+def _joined(drafts, joints):
+    from flatpack.infer import SizedKit
+    from flatpack.joints import Joiner
+    sized = SizedKit(object_type="table", drafts=drafts, joints=joints, steps=[], diagnostics=[],
+                     grammar={}, pitch_mm=5.0)
+    j = Joiner(sized, load_config())
+    j.run()
+    return j
+
+
+def test_a_top_set_between_its_sides_takes_the_cam_and_the_sides_the_bolts():
+    # the grammar joins a desk's sides to its top as side>tabletop (the top on the sides);
+    # as sized, the top sits between them, its ends against their faces: the top is the part
+    # that butts, with the cam housings in its underside and the bores in its ends
+    from flatpack.infer import Joint
+    top = _draft("p1", "tabletop", (16, 0, 700), (1184, 600, 725), 2)
+    left = _draft("p2", "side", (0, 0, 0), (16, 600, 725), 0)
+    right = _draft("p3", "side", (1184, 0, 0), (1200, 600, 725), 0)
+    j = _joined([top, left, right], [Joint("p2", "p1", 0, -1, "size"), Joint("p3", "p1", 0, 1, "size")])
+    assert not j.sink.problems, j.sink.problems
+    housings = [h for h in j.sink.holes["p1"] if h.kind == "housing"]
+    assert len(housings) >= 4 and all(h.diameter_mm == 15.0 for h in housings)
+    for side in ("p2", "p3"):
+        holes = j.sink.holes[side]
+        assert holes and not any(h.kind == "housing" for h in holes)
+        # every hole in a side is in its inner face, none in its end
+        assert len({h.face for h in holes}) == 1, holes
+
+
+def test_parts_touching_along_an_edge_only_get_no_connector():
+    # a hutch side standing on the desk's side, beside the top it was parsed onto
+    from flatpack.infer import Joint
+    top = _draft("p1", "tabletop", (16, 0, 700), (1184, 600, 725), 2)
+    hutch = _draft("p4", "hutch-side", (1184, 300, 725), (1200, 600, 1100), 0)
+    j = _joined([top, hutch], [Joint("p4", "p1", 2, 1, "size")])
+    assert not j.sink.problems and not j.connectors and j.by_joint[("p4", "p1")] == []
+
+
+def test_spare_shelf_pin_holes_give_way_to_the_next_shelfs_pins():
+    # two shelves 96 mm apart (three System 32 steps) in one wall: the upper shelf's spare
+    # holes reach down to where the lower shelf's own pins go
+    from flatpack.infer import Joint
+    wall = _draft("p1", "side", (0, 0, 0), (16, 400, 1000), 0)
+    low = _draft("p2", "shelf", (16, 0, 400), (800, 400, 418), 2)
+    high = _draft("p3", "shelf", (16, 0, 496), (800, 400, 514), 2)
+    j = _joined([wall, low, high], [Joint("p3", "p1", 0, 1, "geometry"),
+                                   Joint("p2", "p1", 0, 1, "geometry")])
+    assert not j.sink.problems, j.sink.problems
+    assert len(j.connectors) == 2
+
+
+def test_a_back_stopping_short_of_the_sides_outer_faces_grows_to_cover_their_edges():
+    # the IKEA BILLY model's back is drawn to its groove's width: 2 mm onto each 12 mm
+    # side's rear edge, too little for a screw; it grows out to the sides' outer faces
+    from flatpack.infer import overlay_inset_backs
+    left = _draft("p1", "side", (-423, -205, 0), (-411, 195, 1965), 0)
+    right = _draft("p2", "side", (411, -205, 0), (423, 195, 1965), 0)
+    top = _draft("p3", "top", (-411, -205, 1953), (411, 195, 1965), 2)
+    bottom = _draft("p4", "bottom", (-411, -205, 96), (411, 195, 108), 2)
+    back = _draft("p5", "back", (-413, 195, 96), (413, 198, 1965), 1)
+    diags: list = []
+    overlay_inset_backs([left, right, top, bottom, back], [], 5.0, diags)
+    assert list(back.lo) == [-423, 195, 96] and list(back.hi) == [423, 198, 1965]
+    assert [d["code"] for d in diags] == ["I134"]

@@ -670,6 +670,7 @@ def overlay_inset_backs(drafts: list[Draft], joints: list[Joint], tol: float,
         o = [k for k in range(3) if k != t]
         if not any(any(d.hi[k] <= b.lo[k] + 1.0 for d in frame)
                    and any(d.lo[k] >= b.hi[k] - 1.0 for d in frame) for k in o):
+            _cover_rear_edges(b, frame, o, diags)
             continue
         outside = float(max(d.hi[t] for d in frame)) if up else float(min(d.lo[t] for d in frame))
         thick = float(b.thickness_mm or b.size[t])
@@ -687,6 +688,32 @@ def overlay_inset_backs(drafts: list[Draft], joints: list[Joint], tol: float,
         _diag(diags, "I128", f"{b.key} (back) sat between {', '.join(d.key for d in frame)} on its "
                              f"edges; laid over their rear edges instead (+{grow[0]} x +{grow[1]} mm), "
                              f"the piece {thick:.0f} mm deeper", (b.key,) + tuple(d.key for d in frame))
+
+
+def _cover_rear_edges(b: Draft, frame: list[Draft], axes: list[int], diags: list) -> None:
+    """A back over the carcass's rear edges that stops short of the frame's outer faces,
+    over part of a side's edge only (a BILLY back drawn to its groove's width, 2 mm onto
+    12 mm sides), leaves its screws nothing to go into: it grows out to cover those edges,
+    by at most the thickness of the part it covers.  (I134)"""
+    grew = []
+    for k in axes:
+        for end in (0, 1):
+            # the frame parts whose edge (across their thickness, along k) it covers in part
+            edge = [d for d in frame if d.thin_axis == k and d.shape == "panel"
+                    and (d.lo[k] < b.lo[k] - 0.5 if end == 0 else d.hi[k] > b.hi[k] + 0.5)
+                    and d.lo[k] < b.hi[k] and d.hi[k] > b.lo[k]]
+            if not edge:
+                continue
+            out = min(d.lo[k] for d in edge) if end == 0 else max(d.hi[k] for d in edge)
+            grew.append(f"{abs(out - (b.lo[k] if end == 0 else b.hi[k])):.0f}")
+            if end == 0:
+                b.lo[k] = out
+            else:
+                b.hi[k] = out
+    if grew:
+        _diag(diags, "I134", f"{b.key} (back) stopped short of the rear edges it is screwed to; "
+                             f"it covers them now (+{' +'.join(grew)} mm)",
+              (b.key,) + tuple(d.key for d in frame))
 
 
 CARRIERS = ("leg", "column", "side", "spindle", "hutch-side")  # parts that carry what is above

@@ -151,6 +151,9 @@ class HoleSink:
     parts: dict  # key -> Draft
     holes: dict = field(default_factory=dict)
     problems: list = field(default_factory=list)
+    # the connector being placed, as messages name it (its id is given only once it is
+    # made: a connector none of whose holes fit is never made, and its id goes to the next)
+    what: str = "connector"
     notes: list = field(default_factory=list)  # what the assembler must know
 
     def add(self, key: str, point_kit, axis_kit, dia: float, depth: float, cid: str,
@@ -196,12 +199,12 @@ class HoleSink:
         for j in others:
             if p[j] < r + 0.5 - 1e-6 or p[j] > fr.size[j] - r - 0.5 + 1e-6:
                 if not optional:
-                    self.problems.append(f"{key}: a {dia:g} mm hole of {cid} lies off the {face} face")
+                    self.problems.append(f"{key}: a {dia:g} mm hole of the {self.what} lies off the {face} face")
                 return None
         if self.parts[key].shape == "profile" and not _in_ellipse(p, fr.size, r + 2.5):
             # a round or oval panel is the ellipse in its box (edge banding inside 2 mm)
             if not optional:
-                self.problems.append(f"{key}: a {dia:g} mm hole of {cid} lies off the round {face} face")
+                self.problems.append(f"{key}: a {dia:g} mm hole of the {self.what} lies off the round {face} face")
             return None
         # a hole asked for with a depth stays blind, 2 mm short of the far face (a dowel
         # in a 12 mm bottom goes 10 mm in, not through); depth 0 asks for a through hole
@@ -231,11 +234,11 @@ class HoleSink:
                 if _crossing(h, hole) and not optional:
                     # no room to stagger or shorten it: the dowels meet inside the part,
                     # and are cut to fit when it is put together
-                    self.notes.append(f"{key}: holes of {h.connector} and {cid} meet inside it: "
+                    self.notes.append(f"{key}: holes of {h.connector} and the {self.what} meet inside it: "
                                       "cut the dowels to fit")
                     continue
                 if not optional and (h.connector != cid or h.diameter_mm != dia):
-                    self.problems.append(f"{key}: holes of {h.connector} and {cid} collide")
+                    self.problems.append(f"{key}: holes of {h.connector} and the {self.what} collide")
                 return None
         return hole
 
@@ -352,6 +355,7 @@ class Joiner:
         self.connectors: list[Connector] = []
         self.by_joint: dict = {}
         self.diags: list = []
+        self.spares: list = []  # spare shelf-pin holes, drilled where they fit at the end
 
     def new_id(self) -> str:
         return f"C{len(self.connectors) + 1:02d}"
@@ -412,23 +416,32 @@ class Joiner:
         thin_a = a.thin_axis
         hide = hidden_face_dir(a, self.centre, thin_a)
         cid = self.new_id()
-        pts = []
+        pts, used = [], []
+        # a cam that would run into a hole already drilled (a castor's plate screws under
+        # the bottom's corner) moves along the joint, as a pin does
+        stagger = 1.5 * c["housing_diameter_mm"] + 2.0
         for pu in pos:
-            p = _point(axis, plane, u, pu, v, vm)
-            hp = p - into_b * c["housing_setback_mm"]
-            hp[thin_a] = a.hi[thin_a] if hide[thin_a] > 0 else a.lo[thin_a]
-            if self.sink.add_all([
-                    (b.key, p, into_b, c["bolt_diameter_mm"], c["bolt_depth_mm"], cid, "drill"),
-                    (a.key, p, -into_b, c["bore_diameter_mm"], c["bore_depth_mm"], cid, "drill"),
-                    (a.key, hp, -hide, c["housing_diameter_mm"], c["housing_depth_mm"], cid,
-                     "housing")]):
-                pts.append(p)
+            for shift in (0.0, stagger, -stagger, None):
+                q = pu + (shift or 0.0)
+                if not u0 <= q <= u1:
+                    continue
+                p = _point(axis, plane, u, q, v, vm)
+                hp = p - into_b * c["housing_setback_mm"]
+                hp[thin_a] = a.hi[thin_a] if hide[thin_a] > 0 else a.lo[thin_a]
+                if self.sink.add_all([
+                        (b.key, p, into_b, c["bolt_diameter_mm"], c["bolt_depth_mm"], cid, "drill"),
+                        (a.key, p, -into_b, c["bore_diameter_mm"], c["bore_depth_mm"], cid, "drill"),
+                        (a.key, hp, -hide, c["housing_diameter_mm"], c["housing_depth_mm"], cid,
+                         "housing")], optional=shift is not None):
+                    pts.append(p)
+                    used.append(q)
+                    break
         if not pts:
             return None, []
         ev = [f"{len(pts)} x {ctype}: two centres equidistant from the edges, another on a joint "
               f"over {c['extra_above_mm']:g} mm ({c.get('source', '')})"]
         self.emit(ctype, (b.key, a.key), pts, -into_b, f"{a.name}-{b.name}", ev)
-        return cid, pos
+        return cid, used
 
     def shelf_pins(self, ctype, a, b, axis, side):
         """a (a shelf) rests on pins in b (a wall): two System 32 columns, spare holes."""
@@ -443,7 +456,7 @@ class Joiner:
         into_b = np.zeros(3)
         into_b[axis] = -float(side)
         cid = self.new_id()
-        pts = []
+        pts, spares = [], []
         for y in cols:
             p = np.zeros(3)
             p[axis], p[1], p[2] = plane, y, z_pin
@@ -454,10 +467,11 @@ class Joiner:
                     q = p.copy()
                     q[2] = z_pin + dz
                     if b.lo[2] + 40 < q[2] < b.hi[2] - 40:
-                        self.sink.add(b.key, q, into_b, c["diameter_mm"], c["depth_mm"], cid,
-                                      optional=True)
+                        # drilled after every shelf's own pins: a spare gives way to them
+                        spares.append((b.key, q, into_b, c["diameter_mm"], c["depth_mm"], cid))
         if not pts:
             return None, []
+        self.spares += spares
         ev = [f"{len(pts)} x {ctype} on System 32 columns {c['setback_mm']:g} mm from the edges, "
               f"{c['extra_rows']} spare holes each way at {c['pitch_mm']:g} mm ({c.get('source', '')})"]
         self.emit(ctype, (b.key, a.key), pts, -into_b, f"{a.name}-{b.name}", ev)
@@ -529,29 +543,44 @@ class Joiner:
     # -- the joints
     def run(self):
         done_hinges = set()
-        for j in self.sized.joints:
+        # bought parts first: a castor's or a leg's plate goes where the part stands, and
+        # the carcass's dowels and cams move along their joints to clear its screws
+        joints = sorted(self.sized.joints, key=lambda j: "purchased" not in (
+            self.parts[j.a].supply, self.parts[j.b].supply))
+        for j in joints:
             a, b = self.parts[j.a], self.parts[j.b]
             a_name = "fixed-shelf" if a.name == "fixed-shelf" else a.name
             if a.name == "door" and b.name in WALLS:
                 if a.key in done_hinges or not self._hinge_wall(a, b):
                     continue
                 done_hinges.add(a.key)
+                self.sink.what = f"hinge-35-110 of {a.key} to {b.key}"
                 cid, _ = self.hinges("hinge-35-110", a, b)
                 self.by_joint[(j.a, j.b)] = [cid] if cid else []
+                continue
+            if _contact_width(a, b, j.axis) < 1.0:
+                # the parts as sized only touch along an edge (a hutch side standing on
+                # the desk's side, beside the top it was parsed onto): nothing to drill
+                self.by_joint[(j.a, j.b)] = []
                 continue
             names, pair = recipe_for(a_name, b.name)
             made = []
             skip = []
+            # the connector goes by the names; its holes by the parts as they were sized:
+            # where a's face meets b's end (a top between the sides, which the grammar
+            # set on them), b is the part that butts (its end takes the cam's bore)
+            ga, gb, gside = (b, a, -j.side) if _face_to_end(a, b, j.axis) else (a, b, j.side)
             for ctype in sorted(names, key=lambda n: self.cons[n]["kind"] != "cam"):
                 kind = self.cons[ctype]["kind"]
+                self.sink.what = f"{ctype} of {a.key} to {b.key}"
                 if kind == "cam":
-                    cid, pos = self.cams(ctype, a, b, j.axis, j.side)
+                    cid, pos = self.cams(ctype, ga, gb, j.axis, gside)
                     skip += pos
                 elif kind == "pin":
                     if a.supply == "purchased" and ctype == "hanger-bolt-m8":
                         cid, _ = self.screwed("plate-screw-4x16", a, b, j.axis, j.side)
                     else:
-                        cid, _ = self.pins(ctype, a, b, j.axis, j.side, skip)
+                        cid, _ = self.pins(ctype, ga, gb, j.axis, gside, skip)
                 elif kind == "support":
                     cid, _ = self.shelf_pins(ctype, a, b, j.axis, j.side)
                 elif kind == "screwed":
@@ -561,8 +590,11 @@ class Joiner:
                 if cid:
                     made.append(cid)
             self.by_joint[(j.a, j.b)] = made
+        for key, q, into_b, dia, depth, cid in self.spares:
+            self.sink.add(key, q, into_b, dia, depth, cid, optional=True)
         for p in self.sink.problems:
-            self.diags.append({"code": "W301", "stage": "joints", "message": p, "parts": []})
+            self.diags.append({"code": "W301", "stage": "joints", "message": p,
+                               "parts": [p.split(":", 1)[0]]})
         for p in self.sink.notes:
             self.diags.append({"code": "I302", "stage": "joints", "message": p, "parts": []})
 
@@ -576,6 +608,20 @@ class Joiner:
 
 
 # ---------------------------------------------------------------- the kit
+
+def _contact_width(a: Draft, b: Draft, axis: int) -> float:
+    """How wide the two boxes overlap across the joint: the narrower of the overlaps on
+    the two axes other than ``axis``."""
+    return min(float(min(a.hi[k], b.hi[k]) - max(a.lo[k], b.lo[k]))
+               for k in range(3) if k != axis)
+
+
+def _face_to_end(a: Draft, b: Draft, axis: int) -> bool:
+    """Does panel a meet panel b with its face, b with its end (along ``axis``)?"""
+    panels = ("panel", "profile")
+    return (a.shape in panels and b.shape in panels and a.thin_axis == axis
+            and b.thin_axis != axis)
+
 
 def _labels(drafts: list[Draft]) -> dict:
     """'A1-side-left': the group letter, a number within the group, the name, which one."""
