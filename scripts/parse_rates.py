@@ -115,7 +115,7 @@ def _restand(m: dict, ftype: str, a, res, dt):
         alt = analysis(m, ftype, rank)
         t0 = time.perf_counter()
         alt_res = parse_mod.parse(alt, ftype,
-                                  time_limit_s=retry_budget_s(a.placed.up_alternatives))
+                                  time_limit_s=retry_budget_s(rank, a.placed.up_alternatives))
         dt += time.perf_counter() - t0
         if alt_res.ok:
             return alt, alt_res, dt

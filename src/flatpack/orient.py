@@ -61,12 +61,11 @@ STEP_SHARE = 0.25
 # doors), the other end's over 1 - this (a flat back): the first is the front
 PROUD_SHARE = 0.25
 PROUD_RATIO = 4.0  # an end whose outermost share is this many times smaller is the front
-# up axes scoring within this of the best, or with any evidence for them at all (a score
-# above 0), are tried in order when the best gives no derivation (a desk with a hutch
+# when the best up axis gives no derivation, the others are tried in the order they
+# score, up to this many, the grammar being the stronger evidence (a desk with a hutch
 # lying on its side scores close to standing; one lying on its back, its flat back up,
-# reads as a coffee table's top): the grammar is the stronger evidence
-UP_ALT_MARGIN = 1.0
-UP_ALT_MAX = 3
+# reads as a coffee table's top and scores its true up below 0)
+UP_ALT_MAX = 5
 FORMAT_UP = {"off": (1, 1), "gltf": (1, 1), "glb": (1, 1),
              "stl": (2, 1), "ply": (2, 1), "3mf": (2, 1)}
 
@@ -580,11 +579,7 @@ def orient(mesh: MeshInput, options: OrientOptions = OrientOptions()) -> PlacedM
         prior = FORMAT_UP.get(mesh.file_format)
         scores = score_orientations(occ, extents, options.furniture_type, prior)
         ranked = _mirrors_last(sorted(scores, key=lambda k: (-scores[k][0], k != prior)), scores)
-        best = scores[ranked[0]][0]
-        for k in ranked[1:UP_ALT_MAX + 1]:
-            if not (scores[k][0] >= best - UP_ALT_MARGIN or scores[k][0] > 0):
-                break
-            up_alternatives += 1
+        up_alternatives = len(ranked[1:UP_ALT_MAX + 1])
         up = ranked[min(options.up_rank, len(ranked) - 1)]
         evidence.append(f"up {axis_name(*up)}: {scores[up][1]}")
         if options.up_rank:

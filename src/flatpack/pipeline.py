@@ -23,10 +23,12 @@ log = logging.getLogger(__name__)
 UP_RETRY_PARSE_S = 1.0
 
 
-def retry_budget_s(alternatives: int) -> float:
-    """The parse time of each retry when ``alternatives`` next best up axes are tried:
-    an equal share of the retry time."""
-    return UP_RETRY_PARSE_S / max(1, alternatives)
+def retry_budget_s(rank: int, alternatives: int) -> float:
+    """The parse time of the retry on the ``rank``-th next best up axis (1-based) of
+    ``alternatives``: each gets half the share of the one before (the better a guess
+    scores, the likelier it is right), the shares adding up to the retry time."""
+    n = max(1, alternatives)
+    return UP_RETRY_PARSE_S * 2.0 ** -(rank - 1) / (2.0 * (1.0 - 2.0 ** -n))
 
 
 @dataclass(frozen=True)
@@ -112,7 +114,7 @@ def _restand(mesh, options, furniture_type, result: Analysis, timer, seen) -> An
     axes that gives one, or ``result``."""
     for rank in range(1, result.placed.up_alternatives + 1):
         alt = _analyse_up(mesh, replace(options, up_rank=rank), furniture_type, timer,
-                          True, seen, retry_budget_s(result.placed.up_alternatives))
+                          True, seen, retry_budget_s(rank, result.placed.up_alternatives))
         if alt.parse.ok:
             log.info("stood on its next best up axis %s: the best gave no derivation",
                      alt.placed.up)
