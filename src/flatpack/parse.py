@@ -401,7 +401,7 @@ class Tracer:
 
     def _leaf_goals(self) -> list:
         """The nonterminals every derivation needs (on the right of every start rule) that
-        only leaf rules make (the tabletop): [(symbol, its rules)]."""
+        only leaf rules make (the tabletop): [(symbol, its rules, the roles they give)]."""
         starts = [r for r in self.rules if r.lhs == self.g.start]
         need = set.intersection(*[{s for n, s in r.rhs if n not in r.optional} for r in starts]) \
             if starts else set()
