@@ -27,7 +27,7 @@ from .catalog import CATALOG_DIR
 from .config import Config
 from .constants import TOL
 from .errors import InputError
-from .infer import FROM_FRONT, WALLS, Draft, SizedKit, rule_for
+from .infer import EDGE_MM, FROM_FRONT, WALLS, Draft, SizedKit, rule_for
 from .kitmodel import (
     FACE_AXIS,
     Connector,
@@ -323,6 +323,24 @@ def spread(lo: float, hi: float, first: float, spacing: float, min_count: int) -
     return [a + (b - a) * i / (n - 1) for i in range(n)]
 
 
+def _staggered(pos, span, stagger: float, point, drill) -> list:
+    """Each position along a joint drilled where it fits: at it, else ``stagger`` on
+    either way (within ``span``), the last try at it again reporting what is in the way.
+    ``point(q)`` is the kit point at q along the joint, ``drill(p, optional)`` drills all
+    holes of one position there.  Returns [(q, point)] of the positions drilled."""
+    out = []
+    for pu in pos:
+        for shift in (0.0, stagger, -stagger, None):
+            q = pu + (shift or 0.0)
+            if not span[0] <= q <= span[1]:
+                continue
+            p = point(q)
+            if drill(p, shift is not None):
+                out.append((q, p))
+                break
+    return out
+
+
 def _point(axis, plane, u, pu, v, pv):
     p = np.zeros(3)
     p[axis], p[u], p[v] = plane, pu, pv
@@ -377,22 +395,17 @@ class Joiner:
         into_b = np.zeros(3)
         into_b[axis] = -float(side)
         cid = self.new_id()
-        pts = []
+
+        def drill(p, optional):
+            return self.sink.add_all([
+                (b.key, p, into_b, c["diameter_mm"], c["depth_face_mm"], cid, "drill"),
+                (a.key, p, -into_b, c.get("end_diameter_mm", c["diameter_mm"]),
+                 c["depth_end_mm"], cid, "drill")], optional=optional)
         # a pin that would run into another connector's hole is staggered along the joint
         # (two dowels into one shelf from the leg below and the post above)
-        stagger = 1.5 * c["diameter_mm"] + 2.0
-        for pu in pos:
-            for shift in (0.0, stagger, -stagger, None):
-                q = pu + (shift or 0.0)
-                if not u0 <= q <= u1:
-                    continue
-                p = _point(axis, plane, u, q, v, vm)
-                if self.sink.add_all([
-                        (b.key, p, into_b, c["diameter_mm"], c["depth_face_mm"], cid, "drill"),
-                        (a.key, p, -into_b, c.get("end_diameter_mm", c["diameter_mm"]),
-                         c["depth_end_mm"], cid, "drill")], optional=shift is not None):
-                    pts.append(p)
-                    break
+        placed = _staggered(pos, (u0, u1), 1.5 * c["diameter_mm"] + 2.0,
+                            lambda q: _point(axis, plane, u, q, v, vm), drill)
+        pts = [p for _, p in placed]
         if not pts:
             return None, []
         length = u1 - u0
@@ -416,26 +429,20 @@ class Joiner:
         thin_a = a.thin_axis
         hide = hidden_face_dir(a, self.centre, thin_a)
         cid = self.new_id()
-        pts, used = [], []
+
+        def drill(p, optional):
+            hp = p - into_b * c["housing_setback_mm"]
+            hp[thin_a] = a.hi[thin_a] if hide[thin_a] > 0 else a.lo[thin_a]
+            return self.sink.add_all([
+                (b.key, p, into_b, c["bolt_diameter_mm"], c["bolt_depth_mm"], cid, "drill"),
+                (a.key, p, -into_b, c["bore_diameter_mm"], c["bore_depth_mm"], cid, "drill"),
+                (a.key, hp, -hide, c["housing_diameter_mm"], c["housing_depth_mm"], cid,
+                 "housing")], optional=optional)
         # a cam that would run into a hole already drilled (a castor's plate screws under
         # the bottom's corner) moves along the joint, as a pin does
-        stagger = 1.5 * c["housing_diameter_mm"] + 2.0
-        for pu in pos:
-            for shift in (0.0, stagger, -stagger, None):
-                q = pu + (shift or 0.0)
-                if not u0 <= q <= u1:
-                    continue
-                p = _point(axis, plane, u, q, v, vm)
-                hp = p - into_b * c["housing_setback_mm"]
-                hp[thin_a] = a.hi[thin_a] if hide[thin_a] > 0 else a.lo[thin_a]
-                if self.sink.add_all([
-                        (b.key, p, into_b, c["bolt_diameter_mm"], c["bolt_depth_mm"], cid, "drill"),
-                        (a.key, p, -into_b, c["bore_diameter_mm"], c["bore_depth_mm"], cid, "drill"),
-                        (a.key, hp, -hide, c["housing_diameter_mm"], c["housing_depth_mm"], cid,
-                         "housing")], optional=shift is not None):
-                    pts.append(p)
-                    used.append(q)
-                    break
+        placed = _staggered(pos, (u0, u1), 1.5 * c["housing_diameter_mm"] + 2.0,
+                            lambda q: _point(axis, plane, u, q, v, vm), drill)
+        pts, used = [p for _, p in placed], [q for q, _ in placed]
         if not pts:
             return None, []
         ev = [f"{len(pts)} x {ctype}: two centres equidistant from the edges, another on a joint "
@@ -549,7 +556,6 @@ class Joiner:
             self.parts[j.a].supply, self.parts[j.b].supply))
         for j in joints:
             a, b = self.parts[j.a], self.parts[j.b]
-            a_name = "fixed-shelf" if a.name == "fixed-shelf" else a.name
             if a.name == "door" and b.name in WALLS:
                 if a.key in done_hinges or not self._hinge_wall(a, b):
                     continue
@@ -558,12 +564,12 @@ class Joiner:
                 cid, _ = self.hinges("hinge-35-110", a, b)
                 self.by_joint[(j.a, j.b)] = [cid] if cid else []
                 continue
-            if _contact_width(a, b, j.axis) < 1.0:
+            if _contact_width(a, b, j.axis) < EDGE_MM:
                 # the parts as sized only touch along an edge (a hutch side standing on
                 # the desk's side, beside the top it was parsed onto): nothing to drill
                 self.by_joint[(j.a, j.b)] = []
                 continue
-            names, pair = recipe_for(a_name, b.name)
+            names, pair = recipe_for(a.name, b.name)
             made = []
             skip = []
             # the connector goes by the names; its holes by the parts as they were sized:

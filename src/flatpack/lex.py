@@ -36,13 +36,12 @@ from scipy import ndimage
 from .constants import LEX
 from .contacts import contact_pairs, crossing, split
 from .groups import Groups
-from .records import Primitive, Primitives, VoxelGrid
+from .records import PANEL_KIND, Primitive, Primitives, VoxelGrid
 
 log = logging.getLogger(__name__)
 
 # voxel classes
 EMPTY, PANEL_X, PANEL_Y, PANEL_Z, STICK_X, STICK_Y, STICK_Z, JUNCTION = range(8)
-PANEL_KIND = {0: "v", 1: "f", 2: "h"}
 
 
 def filled_runs(filled: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
@@ -720,7 +719,7 @@ def _cut_to_fronts(q: Primitive, fronts: list, grid: VoxelGrid, filled) -> Primi
     running on past the fronts, keeps its length."""
     pitch = grid.pitch_mm
     qlo, qhi = _mm(q)
-    if q.kind not in ("h", "v", "f"):
+    if q.kind not in PANEL_KIND.values():
         return q
     for f in fronts:
         t = f.axis
@@ -760,6 +759,12 @@ def _beyond_cut(q: Primitive, c: int, e: int, at: float, grid: VoxelGrid, filled
     return _reboxed(q, filled, lo, hi, lo_mm=tuple(lo_mm), hi_mm=tuple(hi_mm))
 
 
+def _voxel_box(grid: VoxelGrid, lo_mm, hi_mm) -> tuple[np.ndarray, np.ndarray]:
+    """The voxel box (lo, hi indices, half-open) nearest a box in mm."""
+    return (np.rint((np.asarray(lo_mm) - grid.origin_mm) / grid.pitch_mm).astype(int),
+            np.rint((np.asarray(hi_mm) - grid.origin_mm) / grid.pitch_mm).astype(int))
+
+
 def _bordered_all_round(i: int, lo: np.ndarray, hi: np.ndarray, ok: np.ndarray, t: int,
                         pitch: float) -> bool:
     """Whether box i (mm, thin axis t) has a piece of its layer along three or four of its
@@ -788,9 +793,7 @@ def join_framed_panels(items: list, grid: VoxelGrid) -> tuple[list, int]:
     filled = np.asarray(grid.filled)
 
     def solid(lo_mm, hi_mm) -> float:
-        # the voxels whose centres lie in the box
-        lo = np.rint((np.asarray(lo_mm) - grid.origin_mm) / grid.pitch_mm).astype(int)
-        hi = np.rint((np.asarray(hi_mm) - grid.origin_mm) / grid.pitch_mm).astype(int)
+        lo, hi = _voxel_box(grid, lo_mm, hi_mm)  # the voxels whose centres lie in the box
         lo, hi = np.clip(lo, 0, filled.shape), np.clip(np.maximum(hi, lo + 1), 0, filled.shape)
         box = filled[tuple(slice(a, b) for a, b in zip(lo, hi))]
         return float(box.mean()) if box.size else 0.0
@@ -820,8 +823,7 @@ def join_framed_panels(items: list, grid: VoxelGrid) -> tuple[list, int]:
             lo_mm, hi_mm = rlo.copy(), rhi.copy()
             lo_mm[t] = min(q.lo_mm[t] for q in group)
             hi_mm[t] = max(q.hi_mm[t] for q in group)
-            lo = np.rint((lo_mm - grid.origin_mm) / grid.pitch_mm).astype(int)
-            hi = np.rint((hi_mm - grid.origin_mm) / grid.pitch_mm).astype(int)
+            lo, hi = _voxel_box(grid, lo_mm, hi_mm)
             lo[t] = min(q.lo[t] for q in group)
             hi[t] = max(q.hi[t] for q in group)
             one = _reboxed(p, filled, lo, hi, kind=PANEL_KIND[t], surface_only=False,

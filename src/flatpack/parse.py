@@ -26,7 +26,7 @@ import numpy as np
 from .constants import LIMITS
 from .errors import ParseError
 from .grammar import Grammar, Rule, augment, builtin_grammars, load_grammar
-from .records import PrimitiveGraph
+from .records import PANEL_KIND, PrimitiveGraph
 
 log = logging.getLogger(__name__)
 AX = {"x": 0, "y": 1, "z": 2}
@@ -1348,8 +1348,6 @@ def _continues(p, h) -> bool:
     return p.lo[k] <= h.hi[k] + 1 and p.hi[k] >= h.lo[k] - 1
 
 
-PANEL_KINDS = ("h", "v", "f")
-
 
 def edge_strips(graph: PrimitiveGraph, share: float = 0.2) -> dict:
     """Pieces that are the edge of a panel, split off by the lexer (a rounded or sloped
@@ -1363,7 +1361,7 @@ def edge_strips(graph: PrimitiveGraph, share: float = 0.2) -> dict:
     for a, b in graph.contacts:
         for q, h in ((a, b), (b, a)):
             p, host = by_id[q], by_id[h]
-            if (host.kind not in PANEL_KINDS or p.voxels > share * host.voxels
+            if (host.kind not in PANEL_KIND.values() or p.voxels > share * host.voxels
                     or not _continues(p, host)):
                 continue
             thin = int(np.argmin(np.subtract(host.hi, host.lo)))

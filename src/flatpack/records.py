@@ -108,6 +108,7 @@ class VoxelGrid:
 
 # primitive kinds (the paper's token classes)
 KINDS = ("h", "v", "f", "leg", "pole", "wheel", "disc", "block", "handle")
+PANEL_KIND = {0: "v", 1: "f", 2: "h"}  # a panel's kind by its thin axis
 
 
 @dataclass(frozen=True)
