@@ -110,12 +110,12 @@ def _parse_typed(m: dict, ftype: str):
 def _restand(m: dict, ftype: str, a, res, dt):
     """As pipeline._restand: the first next best up axis that gives a derivation."""
     from flatpack import parse as parse_mod
-    from flatpack.pipeline import retry_budget_s
+    from flatpack.pipeline import retry_budget_steps
     for rank in range(1, a.placed.up_alternatives + 1 if m.get("up", "auto") == "auto" else 1):
         alt = analysis(m, ftype, rank)
         t0 = time.perf_counter()
         alt_res = parse_mod.parse(alt, ftype,
-                                  time_limit_s=retry_budget_s(rank, a.placed.up_alternatives))
+                                  max_steps=retry_budget_steps(rank, a.placed.up_alternatives))
         dt += time.perf_counter() - t0
         if alt_res.ok:
             return alt, alt_res, dt

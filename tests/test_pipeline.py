@@ -398,11 +398,17 @@ def test_a_desk_lying_on_its_side_is_stood_on_the_axis_that_parses():
 
 
 @needs_shared()
-def test_a_desk_lying_on_its_back_is_stood_up_and_parsed_as_a_desk():
+def test_a_desk_lying_on_its_back_is_stood_up_and_parsed_as_a_desk(monkeypatch):
     # psb m769 lies on its back in its file: its flat back up reads as a coffee table's
     # top, and its true up scores far below.  The up axes with any evidence for them are
     # tried in turn; standing, it is a desk on two side panels, the rounded front edge of
-    # each a strip of it, with a hutch on the top and an open case under it
+    # each a strip of it, with a hutch on the top and an open case under it.
+    # The retries share out steps, not seconds: on a machine five times slower (its CPU
+    # clock runs five times faster here) the same up and the same derivation are found
+    # (with shares in seconds this failed on a slow CI machine)
+    from flatpack import parse as parse_mod
+    clock = parse_mod.Budget.clock
+    monkeypatch.setattr(parse_mod.Budget, "clock", staticmethod(lambda: 5.0 * clock()))
     a = analyse(SHARED / "psb_m769.off", AnalysisOptions(furniture_type="table"))
     assert a.parse.ok, a.parse.reason
     assert a.placed.up == "y" and any("next best guess" in e for e in a.placed.scale_evidence)

@@ -18,8 +18,14 @@ class Limits:
     # 64 M voxels = 64 MB of occupancy plus integral images (int32, 4x):
     # the resolution is coarsened, with a warning, above this.
     max_voxels: int = 24_000_000
-    # subgraph-matching steps before the parser gives up (it cannot hang)
-    max_parse_steps: int = 200_000
+    # subgraph-matching steps of one parse (all grammars and tiers) before the parser
+    # gives up: it cannot hang, and where it stops never depends on the machine.  The
+    # dearest derivation of the shared models takes 28k steps (psb m857); 60k steps
+    # take 4 to 6 CPU seconds on the largest graphs
+    parse_steps: int = 60_000
+    # CPU seconds after which a parse stops whatever its steps: a safety net only,
+    # for steps far dearer than those measured
+    parse_safety_s: float = 20.0
     # seconds of packingsolver search per sheet group (deterministic mode ignores it)
     nest_time_limit_s: float = 30.0
 

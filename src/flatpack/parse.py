@@ -59,9 +59,11 @@ class Applied:
 
 @dataclass
 class Budget:
-    """Matching steps and a deadline on ``Budget.clock``: the CPU seconds of this
-    process, so a loaded machine makes a search slower but never changes which tier
-    (and so which derivation) it ends in."""
+    """Matching steps, which decide where a search stops, and a safety deadline on
+    ``Budget.clock`` (the CPU seconds of this process) against steps far dearer than
+    usual.  Shares are handed out in steps, never in seconds, so a loaded or slow
+    machine makes a search slower but never changes which tier (and so which
+    derivation) it ends in."""
     max_steps: int
     deadline: float
     steps: int = 0
@@ -72,8 +74,10 @@ class Budget:
     def within(cls, max_steps: int, seconds: float, steps: int = 0) -> Budget:
         return cls(max_steps=max_steps, deadline=cls.clock() + seconds, steps=steps)
 
-    def seconds_left(self) -> float:
-        return max(0.0, self.deadline - self.clock())
+    def share(self, parts: int) -> Budget:
+        """One of ``parts`` equal shares of the steps left, under the same deadline."""
+        left = max(1, (self.max_steps - self.steps) // max(1, parts))
+        return Budget(max_steps=self.steps + left, deadline=self.deadline, steps=self.steps)
 
     def spent(self) -> bool:
         return self.steps >= self.max_steps or self.clock() > self.deadline
@@ -1549,6 +1553,7 @@ def parse_graph(grammar: Grammar, graph: PrimitiveGraph, budget: Budget) -> Pars
     piece touching one part only, become trims of the part they sit on.  Each tier has
     its share of what is left of the budget."""
     t0 = time.perf_counter()
+    steps0 = budget.steps
     reason = ""
     trail = None
     has_fallback = any(r.fallback for r in grammar.rules)
@@ -1592,8 +1597,7 @@ def parse_graph(grammar: Grammar, graph: PrimitiveGraph, budget: Budget) -> Pars
         done_keys.add(key)
         tracer.attached = attached
         left = len(tiers) - k
-        tier_budget = Budget.within(budget.steps + max(1, (budget.max_steps - budget.steps) // left),
-                                    budget.seconds_left() / left, steps=budget.steps)
+        tier_budget = budget.share(left)
         tracer.budget = tier_budget
         try:
             st0 = State(nodes)
@@ -1644,7 +1648,7 @@ def parse_graph(grammar: Grammar, graph: PrimitiveGraph, budget: Budget) -> Pars
                           unmatched=left, variant=graph.variant, graph=graph)
         if near[0] is not None:
             res.nearest = f"rule {near[0]} ({near[1][0]} of {near[1][1]} nodes matched)"
-    res.search_steps = budget.steps
+    res.search_steps = budget.steps - steps0
     res.seconds = time.perf_counter() - t0
     return res
 
@@ -1690,23 +1694,24 @@ def rank_results(candidates) -> ParseResult:
 
 
 def parse(analysis, furniture_type: str = "auto", grammars: list[Grammar] | None = None,
-          max_steps: int = LIMITS.max_parse_steps, time_limit_s: float = 3.5) -> ParseResult:
+          max_steps: int = LIMITS.parse_steps,
+          time_limit_s: float = LIMITS.parse_safety_s) -> ParseResult:
     """Parse every primitive graph with every candidate grammar; the first that reaches S.
 
     With ``--type auto`` every grammar is tried; when several parse, the tie is
     broken by the model's proportions against real products of each type, then
     by fewer completed parts (docs/grammars.md).  The search is bounded by
-    ``max_steps`` matching steps per grammar and ``time_limit_s`` CPU seconds in all
-    (shared out between the grammars), and fails cleanly at the limit.
+    ``max_steps`` matching steps in all, each grammar its share of the steps left
+    (so the first cannot starve the others), and by ``time_limit_s`` CPU seconds as
+    a safety net; it fails cleanly at either limit.
     """
     grammars = grammars if grammars is not None else load_builtin(furniture_type)
     if not grammars:
         raise ParseError(f"no grammar for furniture type {furniture_type!r}")
     results = []
-    total = Budget.within(0, time_limit_s)
+    total = Budget.within(max_steps, time_limit_s)
     for k, g in enumerate(grammars):
-        # each grammar its share of the time left, so the first cannot starve the others
-        budget = Budget.within(max_steps, total.seconds_left() / (len(grammars) - k))
+        budget = total.share(len(grammars) - k)
         best = None
         for gi, graph in enumerate(analysis.graphs.graphs):
             r = parse_graph(g, graph, budget)
@@ -1716,8 +1721,9 @@ def parse(analysis, furniture_type: str = "auto", grammars: list[Grammar] | None
                 break
             if best is None or len(r.unmatched) < len(best.unmatched):
                 best = r
-            if budget.steps > max_steps:
+            if budget.spent():
                 break
+        total.steps = budget.steps
         results.append(best)
     tried = [[r.grammar, r.ok, r.reason] for r in results]
     chosen = rank_results([(r, analysis.placed.extents_mm) for r in results])

@@ -16,19 +16,18 @@ from .records import ContactGraphs, MeshInput, PlacedMesh, Primitives, VoxelGrid
 log = logging.getLogger(__name__)
 
 
-# the parse time (CPU seconds) of the retries on the next best up axes, shared out
-# between them: a model stood up rightly parses fast (a grid bookcase of 30 parts, psb
-# m849, in 0.3 to 0.5 s), and a model that parses on no axis must not take much longer
-# than one search
-UP_RETRY_PARSE_S = 1.0
+# the parse steps of the retries on the next best up axes, shared out between them: a
+# model stood up rightly parses in few steps (a grid bookcase of 30 parts, psb m849, in
+# 9.4k), and a model that parses on no axis must not take much longer than one search
+UP_RETRY_PARSE_STEPS = 16_000
 
 
-def retry_budget_s(rank: int, alternatives: int) -> float:
-    """The parse time of the retry on the ``rank``-th next best up axis (1-based) of
+def retry_budget_steps(rank: int, alternatives: int) -> int:
+    """The parse steps of the retry on the ``rank``-th next best up axis (1-based) of
     ``alternatives``: each gets half the share of the one before (the better a guess
-    scores, the likelier it is right), the shares adding up to the retry time."""
+    scores, the likelier it is right), the shares adding up to the retry steps."""
     n = max(1, alternatives)
-    return UP_RETRY_PARSE_S * 2.0 ** -(rank - 1) / (2.0 * (1.0 - 2.0 ** -n))
+    return int(UP_RETRY_PARSE_STEPS * 2.0 ** -(rank - 1) / (2.0 * (1.0 - 2.0 ** -n)))
 
 
 @dataclass(frozen=True)
@@ -114,7 +113,7 @@ def _restand(mesh, options, furniture_type, result: Analysis, timer, seen) -> An
     axes that gives one, or ``result``."""
     for rank in range(1, result.placed.up_alternatives + 1):
         alt = _analyse_up(mesh, replace(options, up_rank=rank), furniture_type, timer,
-                          True, seen, retry_budget_s(rank, result.placed.up_alternatives))
+                          True, seen, retry_budget_steps(rank, result.placed.up_alternatives))
         if alt.parse.ok:
             log.info("stood on its next best up axis %s: the best gave no derivation",
                      alt.placed.up)
@@ -123,7 +122,7 @@ def _restand(mesh, options, furniture_type, result: Analysis, timer, seen) -> An
 
 
 def _analyse_up(mesh, options, furniture_type, timer, structural, seen,
-                parse_seconds: float | None = None) -> Analysis:
+                parse_steps: int | None = None) -> Analysis:
     from .contacts import contacts
     from .lex import lex
     from .orient import OrientOptions, orient
@@ -151,7 +150,7 @@ def _analyse_up(mesh, options, furniture_type, timer, structural, seen,
         from . import parse as parse_mod
         with timer.stage("parse"):
             pr = parse_mod.parse(result, furniture_type, **(
-                {"time_limit_s": parse_seconds} if parse_seconds else {}))
+                {"max_steps": parse_steps} if parse_steps else {}))
         result = Analysis(mesh=mesh, placed=placed, grid=grid, primitives=prims,
                           graphs=graphs, parse=pr)
     return result
