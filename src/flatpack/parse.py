@@ -275,16 +275,46 @@ SIDE_TEST = {
 
 # ---------------------------------------------------------------- the search
 
+# the relations read off the nodes' boxes alone: (geometry, nodes, literals) -> bool
+GEOMETRIC = {
+    "below": lambda g, a, lit: g.below(a[0], a[1]),
+    "above": lambda g, a, lit: g.below(a[1], a[0]),
+    "left_of": lambda g, a, lit: g.left_of(a[0], a[1]),
+    "right_of": lambda g, a, lit: g.left_of(a[1], a[0]),
+    "front_of": lambda g, a, lit: g.front_of(a[0], a[1]),
+    "behind": lambda g, a, lit: g.front_of(a[1], a[0]),
+    "spans": lambda g, a, lit: g.spans(a[0], a[1], a[2], AX[lit[0]]),
+    "between": lambda g, a, lit: g.between(a[0], a[1], a[2], AX[lit[0]]),
+    "within": lambda g, a, lit: g.within(a[0], a[1], AX[lit[0]]),
+    "overlaps": lambda g, a, lit: g.overlaps(a[0], a[1], AX[lit[0]]),
+    "level": lambda g, a, lit: g.level(a[0], a[1], AX[lit[0]]),
+    "smaller": lambda g, a, lit: g.smaller(a[0], a[1], AX[lit[0]]),
+    "on_floor": lambda g, a, lit: g.on_floor(a[0]),
+    "off_floor": lambda g, a, lit: not g.on_floor(a[0]),
+    "near_top": lambda g, a, lit: g.near_top(a[0]),
+    "tall": lambda g, a, lit: g.tall(a[0]),
+    "long": lambda g, a, lit: g.long(a[0], AX[lit[0]]),
+    "centred": lambda g, a, lit: g.centred(a[0], AX[lit[0]]),
+    "low": lambda g, a, lit: a[0].hi[2] <= g.lo[2] + 0.25 * g.size[2],
+    "at_back": lambda g, a, lit: g.at_back(a[0], a[1]),
+    "at_front": lambda g, a, lit: g.at_front(a[0], a[1]),
+    "covers": lambda g, a, lit: g.covers(a[0], a[1], lit[0]),
+    "mirror": lambda g, a, lit: g.mirror(a[0], a[1], AX[lit[0]]),
+}
+
+
 class State:
     """One state of the search: the current nodes, with the lookups the matcher repeats
     (candidates per symbol, neighbours, nearest node per side) computed once."""
 
-    __slots__ = ("nodes", "cand", "nb", "near", "held")
+    __slots__ = ("nodes", "cand", "nb", "nbid", "owner", "near", "held")
 
     def __init__(self, nodes: dict):
         self.nodes = nodes
         self.cand: dict = {}
         self.nb: dict = {}
+        self.nbid: dict = {}  # node id -> the ids of its neighbours
+        self.owner: dict | None = None  # primitive id -> the id of the node holding it
         self.near: dict = {}
         self.held: dict = {}  # unique role -> some nonterminal already holds it
 
@@ -309,6 +339,7 @@ class Tracer:
         self.best_nodes = None
         self.near: dict = {}  # rule id -> (matched nodes, total)
         self._touch: dict = {}
+        self._areas: dict = {}  # primitives -> their side area (y-z), for _mean_depth
         # which rules consume each nonterminal, and whether each use needs the node to
         # touch a terminal of some symbol (a dead node -- one no rule can ever take -- is
         # never made: the search would explore every subset of such nodes)
@@ -461,10 +492,25 @@ class Tracer:
         return hit
 
     def neighbours(self, st: State, a: PNode):
+        """The nodes touching ``a`` (in no particular order), read off the contacts of
+        its primitives."""
         got = st.nb.get(a.nid)
         if got is None:
-            got = [n for n in st.nodes.values() if n.nid != a.nid and self.touching(a, n)]
+            ids = self.neighbour_ids(st, a)
+            got = [st.nodes[i] for i in sorted(ids)]
             st.nb[a.nid] = got
+        return got
+
+    def neighbour_ids(self, st: State, a: PNode) -> set:
+        got = st.nbid.get(a.nid)
+        if got is None:
+            got = set()
+            if not a.generated:
+                if st.owner is None:
+                    st.owner = {p: n.nid for n in st.nodes.values() for p in n.prims}
+                owner, adj = st.owner, self.adj
+                got = {owner[q] for p in a.prims for q in adj[p] if q in owner} - {a.nid}
+            st.nbid[a.nid] = got
         return got
 
     def accepts(self, sym: str, node: PNode) -> bool:
@@ -639,8 +685,8 @@ class Tracer:
             # restrict to neighbours of an assigned node it must touch
             for other in touch_need.get(n, ()):
                 if not assign[other].generated:
-                    nb = self.neighbours(st, assign[other])
-                    cands = [x for x in cands if x in nb]
+                    nb = self.neighbour_ids(st, assign[other])
+                    cands = [x for x in cands if x.nid in nb]
             for x in cands:
                 if x.nid in used:
                     continue
@@ -740,52 +786,9 @@ class Tracer:
         a = [assign[n] for n in r.nodes]
         lit = r.literals
         name = r.name
-        if name == "below":
-            return g.below(a[0], a[1])
-        if name == "above":
-            return g.below(a[1], a[0])
-        if name == "left_of":
-            return g.left_of(a[0], a[1])
-        if name == "right_of":
-            return g.left_of(a[1], a[0])
-        if name == "front_of":
-            return g.front_of(a[0], a[1])
-        if name == "behind":
-            return g.front_of(a[1], a[0])
-        if name == "spans":
-            return g.spans(a[0], a[1], a[2], AX[lit[0]])
-        if name == "between":
-            return g.between(a[0], a[1], a[2], AX[lit[0]])
-        if name == "within":
-            return g.within(a[0], a[1], AX[lit[0]])
-        if name == "overlaps":
-            return g.overlaps(a[0], a[1], AX[lit[0]])
-        if name == "level":
-            return g.level(a[0], a[1], AX[lit[0]])
-        if name == "smaller":
-            return g.smaller(a[0], a[1], AX[lit[0]])
-        if name == "on_floor":
-            return g.on_floor(a[0])
-        if name == "off_floor":
-            return not g.on_floor(a[0])
-        if name == "near_top":
-            return g.near_top(a[0])
-        if name == "tall":
-            return g.tall(a[0])
-        if name == "long":
-            return g.long(a[0], AX[lit[0]])
-        if name == "centred":
-            return g.centred(a[0], AX[lit[0]])
-        if name == "low":
-            return a[0].hi[2] <= g.lo[2] + 0.25 * g.size[2]
-        if name == "at_back":
-            return g.at_back(a[0], a[1])
-        if name == "at_front":
-            return g.at_front(a[0], a[1])
-        if name == "covers":
-            return g.covers(a[0], a[1], lit[0])
-        if name == "mirror":
-            return g.mirror(a[0], a[1], AX[lit[0]])
+        simple = GEOMETRIC.get(name)
+        if simple is not None:
+            return simple(g, a, lit)
         if name in ("nearest", "nearest_not", "nearest_free", "settled"):
             node = a[0]
             if node.generated:
@@ -921,15 +924,18 @@ class Tracer:
     def _mean_depth(self, node: PNode) -> float:
         """The depth (y) of a node's pieces, on average over its height: each piece's box
         depth times its fill, weighted by its height."""
-        prims = self.graph.primitives
         height = node.hi[2] - node.lo[2]
         if not node.prims or height <= 0:
             return node.hi[1] - node.lo[1]
-        area = 0.0
-        for pid in node.prims:
-            p = prims.by_id(pid)
-            lo, hi = prims.box_mm(p)
-            area += p.fill * (hi[1] - lo[1]) * (hi[2] - lo[2])
+        area = self._areas.get(node.prims)
+        if area is None:
+            prims = self.graph.primitives
+            area = 0.0
+            for pid in node.prims:
+                p = prims.by_id(pid)
+                lo, hi = prims.box_mm(p)
+                area += p.fill * (hi[1] - lo[1]) * (hi[2] - lo[2])
+            self._areas[node.prims] = area
         return min(node.hi[1] - node.lo[1], area / height)
 
     def _holds(self, a: list, symbol: str, assign: dict, st: State) -> bool:
