@@ -418,6 +418,23 @@ def test_a_desk_lying_on_its_back_is_stood_up_and_parsed_as_a_desk(monkeypatch):
 
 
 @needs_shared()
+def test_a_wide_bookcase_standing_on_its_end_at_first_is_stood_up(tmp_path):
+    # psb m849 (a grid bookcase 2.9 m wide, 1.9 m tall) saved as OBJ, z up: with no
+    # format prior its end scores best as the top (standing 2.9 m tall it derives
+    # nothing), and the first retry, on its true up, needs 19k matching steps: the
+    # retries share the steps of one more parse, the first retry half of them
+    m = trimesh.load(SHARED / "psb_m849.off", process=False)
+    v = np.asarray(m.vertices)
+    path = tmp_path / "bookcase.obj"
+    trimesh.Trimesh(np.stack([v[:, 0], -v[:, 2], v[:, 1]], axis=1), m.faces,
+                    process=False).export(path)
+    a = analyse(path, AnalysisOptions(furniture_type="cabinet"))
+    assert a.parse.ok, a.parse.reason
+    assert a.placed.up == "z" and any("next best guess" in e for e in a.placed.scale_evidence)
+    assert a.placed.extents_mm[0] > a.placed.extents_mm[2]  # wider than tall
+
+
+@needs_shared()
 def test_the_fronts_of_a_hutch_are_its_doors_and_the_one_under_the_top_a_drawer():
     # psb m768: two doors in the hutch, a drawer with its handle in the case under the top
     a = analyse(SHARED / "psb_m768.off", AnalysisOptions(furniture_type="table"))

@@ -19,9 +19,8 @@ class Limits:
     # the resolution is coarsened, with a warning, above this.
     max_voxels: int = 24_000_000
     # subgraph-matching steps of one parse (all grammars and tiers) before the parser
-    # gives up: it cannot hang, and where it stops never depends on the machine.  The
-    # dearest derivation of the shared models takes 28k steps (psb m857); 60k steps
-    # take 4 to 6 CPU seconds on the largest graphs
+    # gives up: it cannot hang, and where it stops never depends on the machine.  Every
+    # shared model parses with 20k; 60k take about 2 CPU seconds on the largest graphs
     parse_steps: int = 60_000
     # CPU seconds after which a parse stops whatever its steps: a safety net only,
     # for steps far dearer than those measured

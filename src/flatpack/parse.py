@@ -1557,7 +1557,8 @@ def parse_graph(grammar: Grammar, graph: PrimitiveGraph, budget: Budget) -> Pars
     the regular rules; then with the fallback rules (the paper's extra rules 17-19);
     then with attachments: first the pieces no rule can take at all, then every small
     piece touching one part only, become trims of the part they sit on.  Each tier has
-    its share of what is left of the budget."""
+    half the steps left (the last all of them): the earlier a tier, the likelier it is
+    to derive the model."""
     t0 = time.perf_counter()
     steps0 = budget.steps
     reason = ""
@@ -1603,7 +1604,7 @@ def parse_graph(grammar: Grammar, graph: PrimitiveGraph, budget: Budget) -> Pars
         done_keys.add(key)
         tracer.attached = attached
         left = len(tiers) - k
-        tier_budget = budget.share(left)
+        tier_budget = budget.share(min(2, left))
         tracer.budget = tier_budget
         try:
             st0 = State(nodes)
@@ -1707,8 +1708,8 @@ def parse(analysis, furniture_type: str = "auto", grammars: list[Grammar] | None
     With ``--type auto`` every grammar is tried; when several parse, the tie is
     broken by the model's proportions against real products of each type, then
     by fewer completed parts (docs/grammars.md).  The search is bounded by
-    ``max_steps`` matching steps in all, each grammar its share of the steps left
-    (so the first cannot starve the others), and by ``time_limit_s`` CPU seconds as
+    ``max_steps`` matching steps in all, each grammar and each of its primitive graphs
+    its share of the steps left (so the first cannot starve the others), and by ``time_limit_s`` CPU seconds as
     a safety net; it fails cleanly at either limit.
     """
     grammars = grammars if grammars is not None else load_builtin(furniture_type)
@@ -1719,8 +1720,13 @@ def parse(analysis, furniture_type: str = "auto", grammars: list[Grammar] | None
     for k, g in enumerate(grammars):
         budget = total.share(len(grammars) - k)
         best = None
-        for gi, graph in enumerate(analysis.graphs.graphs):
-            r = parse_graph(g, graph, budget)
+        graphs = analysis.graphs.graphs
+        for gi, graph in enumerate(graphs):
+            # each alternative graph its share too: a first that derives nothing must not
+            # leave the next without steps
+            share = budget.share(len(graphs) - gi)
+            r = parse_graph(g, graph, share)
+            budget.steps = share.steps
             r.graph_index = gi
             if r.ok:
                 best = r

@@ -16,10 +16,11 @@ from .records import ContactGraphs, MeshInput, PlacedMesh, Primitives, VoxelGrid
 log = logging.getLogger(__name__)
 
 
-# the parse steps of the retries on the next best up axes, shared out between them: a
-# model stood up rightly parses in few steps (a grid bookcase of 30 parts, psb m849, in
-# 9.4k), and a model that parses on no axis must not take much longer than one search
-UP_RETRY_PARSE_STEPS = 16_000
+# the parse steps of the retries on the next best up axes, shared out between them: as
+# many as one parse has.  A model stood up rightly parses in few steps (a grid bookcase
+# of 30 parts, psb m849, in 19k: 9.4k in its first tier, which has half the steps), and
+# a model that parses on no axis must not take much longer than two searches
+UP_RETRY_PARSE_STEPS = LIMITS.parse_steps
 
 
 def retry_budget_steps(rank: int, alternatives: int) -> int:
