@@ -442,3 +442,19 @@ def test_a_back_stopping_short_of_the_sides_outer_faces_grows_to_cover_their_edg
     overlay_inset_backs([left, right, top, bottom, back], [], 5.0, diags)
     assert list(back.lo) == [-423, 195, 96] and list(back.hi) == [423, 198, 1965]
     assert [d["code"] for d in diags] == ["I134"]
+
+
+def test_a_top_lying_on_its_sides_with_its_ends_partly_over_their_edges_covers_them():
+    # psb m771's hutch top: its ends 5 and 3.5 mm over the edges of 18 mm sides.  It lies on
+    # both sides' ends (the least overlap, to the millimetre, decides the axis), and goes
+    # out to their outer faces, so the dowels in the middle of each edge go into it
+    from flatpack.infer import Joint, contact_axis, fit
+    top = _draft("p1", "hutch-top", (-360.2, -11, 912), (360.8, 186, 940), 2)
+    left = _draft("p5", "hutch-side", (-373.1, -11, 472), (-355.2, 186, 912), 0)
+    right = _draft("p6", "hutch-side", (357.3, -11, 472), (375.1, 186, 905), 0)
+    assert contact_axis(top, left, 8.9) == contact_axis(top, right, 8.9) == (2, 1)
+    diags: list = []
+    fit([top, left, right], [Joint("p1", "p5", 2, 1, "default"),
+                             Joint("p1", "p6", 2, 1, "default")], 6.0, diags)
+    assert top.lo[0] == pytest.approx(left.lo[0]) and top.hi[0] == pytest.approx(right.hi[0])
+    assert left.hi[2] == pytest.approx(top.lo[2]) and right.hi[2] == pytest.approx(top.lo[2])

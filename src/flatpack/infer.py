@@ -502,10 +502,13 @@ def contact_axis(a: Draft, b: Draft, tol: float, skip: int = -1) -> tuple[int, i
     """Where a ends at b: (axis, side of b on which a's body lies), or None.
 
     Among the axes along which a ends inside b's range, the one the two boxes overlap
-    least on is where they meet (a door over a side's front edge meets it along the
-    depth, not along the side's thin axis); ties go to the axis b is thinnest along.
+    least on (to the tolerance) is where they meet (a door over a side's front edge meets
+    it along the depth, not along the side's thin axis); ties go to a lying on b's upper
+    end when it overlaps b less that way, to the millimetre (a hutch top whose end is a
+    few millimetres over a side's edge lies on the side), then to the axis b is thinnest
+    along.
     """
-    best = None
+    found = []
     for k in range(3):
         if k == skip:
             continue
@@ -517,10 +520,15 @@ def contact_axis(a: Draft, b: Draft, tol: float, skip: int = -1) -> tuple[int, i
         overlap = max(0.0, float(min(a.hi[k], b.hi[k]) - max(a.lo[k], b.lo[k])))
         for ok, side in ((starts_in, 1), (ends_in, -1)):
             if ok:
-                key = (round(overlap / max(tol, 1e-9)), float(b.hi[k] - b.lo[k]), k)
-                if best is None or key < best[0]:
-                    best = (key, (k, side))
-    return None if best is None else best[1]
+                found.append((round(overlap / max(tol, 1e-9)), float(b.hi[k] - b.lo[k]), k,
+                              len(found), side, overlap))
+    if not found:
+        return None
+    best = min(found)
+    rests = [f for f in found if f[2] == 2 and f[4] > 0 and f[0] == best[0] and f[5] < best[5]]
+    if rests:
+        best = rests[0]
+    return best[2], best[4]
 
 
 def joints_from_parse(drafts: list[Draft], analysis, tol: float) -> list[Joint]:
@@ -1019,6 +1027,8 @@ def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list,
         if j.side > 0:
             sys.equal_faces(a, False, b, True, j.axis, f"{j.a} butts {j.b}")
             sys.trust(a, False, j.axis, 0.0)
+            if j.axis == 2:
+                _cover_edge(sys, drafts[a], a, drafts[b], b, derived)
         else:
             sys.equal_faces(a, True, b, False, j.axis, f"{j.a} butts {j.b}")
             sys.trust(a, True, j.axis, 0.0)
@@ -1059,6 +1069,22 @@ def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list,
     if important:
         _diag(diags, "W210", f"{len(important)} fitting constraint(s) contradicted others and "
                              f"were left out: {'; '.join(important[:4])}")
+
+
+def _cover_edge(sys: BoxSystem, a: Draft, ai: int, b: Draft, bi: int, derived: set) -> None:
+    """a lies on the upper end of the panel b: where a's end falls within b's thickness
+    (a hutch top 5 mm over a side 18 mm thick) it goes out to b's outer face, so a covers
+    the edge it stands on and the dowels in the middle of that edge go into a."""
+    t = b.thin_axis
+    if b.supply != "sheet" or t == 2:
+        return
+    for high in (False, True):
+        end = float(a.hi[t] if high else a.lo[t])
+        inside = b.lo[t] + SHEET_EPS < end < b.hi[t] - SHEET_EPS
+        beyond = a.lo[t] < b.lo[t] if high else a.hi[t] > b.hi[t]  # a's body on b's inner side
+        if inside and beyond and (ai, t, high) not in derived:
+            sys.equal_faces(ai, high, bi, high, t, f"{a.key} covers the edge of {b.key}")
+            derived.add((ai, t, high))
 
 
 def _held_lengths(drafts: list[Draft], joints: list[Joint],
