@@ -328,6 +328,22 @@ def test_pieces_bound_to_a_part_by_their_shape_join_it_whatever_their_size():
     assert 20 not in P.attachments(graph)
 
 
+def test_a_board_under_a_top_within_its_outline_is_part_of_the_top():
+    # a thick top modelled as a slab and a board under it (psb m890 saved as OBJ: a 95 mm
+    # slab, the 24 mm board under it, inset 50 mm): the legs meet the board, which no rule
+    # takes, so it is part of the top; a block under a top but as deep as a drawer is not
+    legs = [(6, 6), (51, 6), (6, 51), (51, 51)]
+    boxes = [("h", (0, 0, 40), (60, 60, 44)), ("block", (5, 5, 38), (55, 55, 40))]
+    boxes += [("leg", (x, y, 0), (x + 3, y + 3, 38)) for x, y in legs]  # 3-6
+    graph = graph_from_boxes(boxes).main
+    assert P.attachments(graph).get(2) == 1
+    g = load_grammar(GRAMMAR_DIR / "table-3d.toml")
+    res = P.parse_graph(g, graph, _budget())
+    assert res.ok and res.labels[1] == "tabletop", res.reason
+    boxes[1] = ("block", (5, 5, 30), (55, 55, 40))
+    assert 2 not in P.attachments(graph_from_boxes(boxes).main)
+
+
 def test_a_diagonal_brace_between_two_legs_is_a_stretcher():
     # a tall narrow table: the X-brace's box is taller than it is wide, and it bridges the
     # legs across its width

@@ -1449,6 +1449,11 @@ def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
                        for k in range(3) for g in [1 if k == ax else max(1, 0.25 * (h.hi[k] - h.lo[k]))]):
                     return h.id, set()
         if not thin:
+            if p.kind == "block":
+                # a board under a top, within its outline and thin beside it (a sub-top)
+                flat = _flat_under(q, hosts)
+                if flat is not None:
+                    return flat, set()
             return None
         hang = dangling(q)
         held = hosts - hang
@@ -1456,14 +1461,22 @@ def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
         if len(held) == 1:
             h = next(iter(held))
             return (h, hang) if mass <= size[h] else None
+        flat = _flat_under(q, hosts, against=False)
+        return None if flat is None else (flat, set())
+
+    def _flat_under(q, hosts, against=True):
+        """The largest panel or disc among ``hosts`` q lies flat against, within its
+        outline and thin beside it (``against``: lying on its face or under it)."""
+        p = by_id[q]
         for hid in sorted(hosts, key=lambda x: (-size[x], x)):
             h = by_id[hid]
             if h.kind not in ("h", "disc"):
                 continue
             span = min(h.hi[0] - h.lo[0], h.hi[1] - h.lo[1])
             if (all(p.lo[k] >= h.lo[k] - 1 and p.hi[k] <= h.hi[k] + 1 for k in (0, 1))
-                    and p.hi[2] - p.lo[2] <= 0.1 * span and size[q] <= size[hid]):
-                return hid, set()
+                    and p.hi[2] - p.lo[2] <= 0.1 * span and size[q] <= size[hid]
+                    and (not against or abs(p.hi[2] - h.lo[2]) <= 1 or abs(p.lo[2] - h.hi[2]) <= 1)):
+                return hid
         return None
 
     def attach_to(pid, host):
