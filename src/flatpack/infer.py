@@ -520,15 +520,16 @@ def contact_axis(a: Draft, b: Draft, tol: float, skip: int = -1) -> tuple[int, i
         overlap = max(0.0, float(min(a.hi[k], b.hi[k]) - max(a.lo[k], b.lo[k])))
         for ok, side in ((starts_in, 1), (ends_in, -1)):
             if ok:
-                found.append((round(overlap / max(tol, 1e-9)), float(b.hi[k] - b.lo[k]), k,
-                              len(found), side, overlap))
+                # (rank, then what decides) per candidate; the index keeps ties in order
+                found.append(((round(overlap / max(tol, 1e-9)), float(b.hi[k] - b.lo[k]), k,
+                               len(found)), k, side, overlap))
     if not found:
         return None
-    best = min(found)
-    rests = [f for f in found if f[2] == 2 and f[4] > 0 and f[0] == best[0] and f[5] < best[5]]
-    if rests:
-        best = rests[0]
-    return best[2], best[4]
+    rank, k, side, overlap = min(found)
+    for r, k2, side2, overlap2 in found:
+        if k2 == 2 and side2 > 0 and r[0] == rank[0] and overlap2 < overlap:
+            return k2, side2  # a lies on b's upper end
+    return k, side
 
 
 def joints_from_parse(drafts: list[Draft], analysis, tol: float) -> list[Joint]:

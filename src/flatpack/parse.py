@@ -1722,18 +1722,18 @@ def parse(analysis, furniture_type: str = "auto", grammars: list[Grammar] | None
     broken by the model's proportions against real products of each type, then
     by fewer completed parts (docs/grammars.md).  The search is bounded by
     ``max_steps`` matching steps in all, each grammar and each of its primitive graphs
-    its share of the steps left (so the first cannot starve the others), and by ``time_limit_s`` CPU seconds as
-    a safety net; it fails cleanly at either limit.
+    its share of the steps left (so the first cannot starve the others), and by
+    ``time_limit_s`` CPU seconds as a safety net; it fails cleanly at either limit.
     """
     grammars = grammars if grammars is not None else load_builtin(furniture_type)
     if not grammars:
         raise ParseError(f"no grammar for furniture type {furniture_type!r}")
     results = []
     total = Budget.within(max_steps, time_limit_s)
+    graphs = analysis.graphs.graphs
     for k, g in enumerate(grammars):
         budget = total.share(len(grammars) - k)
         best = None
-        graphs = analysis.graphs.graphs
         for gi, graph in enumerate(graphs):
             # each alternative graph its share too: a first that derives nothing must not
             # leave the next without steps
