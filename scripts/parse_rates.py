@@ -58,8 +58,9 @@ def models():
 def analysis(m: dict, ftype: str, up_rank: int = 0):
     from flatpack.pipeline import AnalysisOptions, analyse
     up = m.get("up", "auto")
-    key = hashlib.sha256(f"{m['path']}|{ftype}|{m['units']}|{up}|{up_rank}|{_code_key()}"
-                         .encode()).hexdigest()[:20]
+    st = Path(m["path"]).stat()  # a regenerated model is analysed again
+    key = hashlib.sha256(f"{m['path']}|{st.st_size}|{st.st_mtime_ns}|{ftype}|{m['units']}|{up}|"
+                         f"{up_rank}|{_code_key()}".encode()).hexdigest()[:20]
     f = CACHE / f"{Path(m['path']).stem}-{ftype}-{key}.pkl"
     if f.exists():
         try:
