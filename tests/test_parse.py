@@ -469,3 +469,35 @@ def test_a_divider_flush_with_the_shelves_is_no_door_standing_open():
     a = analyse(SHARED / "psb_m855.off", AnalysisOptions(furniture_type="cabinet"))
     if a.parse.ok:
         assert "door" not in a.parse.labels.values(), a.parse.labels
+
+
+def test_a_double_faced_rack_on_two_spine_posts():
+    """A shop gondola (psb m869's structure): two spine posts, at each level a shelf in
+    front of them and one behind, strips between the posts at mid-depth, a low base."""
+    g = load_grammar(GRAMMAR_DIR / "cabinet-3d.toml")
+    h = 150
+    boxes = [("leg", (0, 28, 0), (2, 32, h)), ("leg", (58, 28, 0), (60, 32, h)),
+             ("v", (2, 0, 0), (4, 60, 12)), ("v", (56, 0, 0), (58, 60, 12))]
+    for z in (12, 60, 100, 146):
+        boxes += [("h", (2, 0, z), (58, 28, z + 2)), ("h", (2, 32, z), (58, 60, z + 2))]
+    boxes.append(("f", (2, 29, 40), (58, 31, 44)))  # a spine strip between the posts
+    res = P.parse_graph(g, graph_from_boxes(boxes).main, _budget())
+    assert res.ok, res.reason
+    names = [res.labels[i] for i in range(1, len(boxes) + 1)]
+    assert names == ["post", "post", "plinth", "plinth"] + ["shelf"] * 8 + ["back-rail"]
+    assert res.derivation.count("c19b") == 4
+    # one stack of shelves only, in front of the posts: no double-faced level
+    single = [b for b in boxes if not (b[0] == "h" and b[1][1] == 32)]
+    res = P.parse_graph(g, graph_from_boxes(single).main, _budget())
+    assert res.ok and "c19b" not in res.derivation, res.reason
+
+
+@needs_shared()
+def test_a_gondola_lying_in_its_file_stands_up_and_parses():
+    # psb m869 lies on its back in its file; stood up, it is a double-faced gondola
+    from flatpack.pipeline import AnalysisOptions, analyse
+    a = analyse(SHARED / "psb_m869.off", AnalysisOptions(furniture_type="cabinet"))
+    assert a.parse.ok, a.parse.reason
+    assert a.placed.extents_mm[2] == max(a.placed.extents_mm)
+    assert "c19b" in a.parse.derivation
+    assert sorted(set(a.parse.labels.values())) == ["back-rail", "plinth", "post", "shelf"]
