@@ -33,7 +33,7 @@ SEGMENTS = 24  # cylinder sides; a multiple of 4, so the polygon reaches its bou
 CABINET_ROLES = {
     "side": "v", "top": "ht", "bottom": "hb", "shelf": "ha", "fixed-shelf": "ha", "divider": "v",
     "back": "k", "door": "fdoor", "drawer": "fdrawer", "handle": "fhandle", "leg": "leg", "wheel": "wheel",
-    "plinth": "plinth", "rail": "rail",
+    "plinth": "plinth", "rail": "rail", "back-rail": "srail",
 }
 TABLE_ROLES = {
     "tabletop": "top", "leg": "leg", "apron": "apron", "foot": "ph", "stretcher": "stretcher",
@@ -219,6 +219,43 @@ def bookcase_niche(W=1200.0, D=280.0, H=1470.0, T=18.0, back_t=3.0, plinth_h=60.
         up="z", front="x", offset=(100.0, -50.0, 0.0), parts=tuple(parts))
 
 
+def room_divider(W=800.0, D_face=280.0, H=1470.0, T=18.0, levels=5, plinth_h=60.0,
+                 rail_h=80.0) -> Model:
+    """A double-faced open bookcase (a room divider, a library stack): two sides the full
+    depth; a top and a bottom across the full depth; between them, at each level, two
+    shelves, one facing front and one facing back, that butt a spine of two rails at
+    mid-depth (one under the top, one on the bottom) squaring the frame; a kickboard front
+    and back under the bottom.  No back: both faces are open.  As in every open shelf unit
+    hung between two sides, the top and bottom are shelves to the grammar; they are fixed
+    shelves in the kit, as they hold the sides together."""
+    yr = T / 2  # the spine rails' faces; the shelves butt them
+    y0, y1 = -yr - D_face, yr + D_face
+    xi = W / 2 - T
+    side = box("side", "side-left", (-W / 2, y0, 0), (-xi, y1, H))
+    parts = [side, mirror_x(side, "side-right"),
+             box("fixed-shelf", "bottom", (-xi, y0, plinth_h), (xi, y1, plinth_h + T)),
+             box("fixed-shelf", "top", (-xi, y0, H - T), (xi, y1, H))]
+    step = (H - T - plinth_h) / (levels - 1)
+    for i in range(1, levels - 1):
+        z = round(plinth_h + i * step)
+        parts.append(box("shelf", f"shelf-{i}-front", (-xi, y0, z), (xi, -yr, z + T)))
+        parts.append(box("shelf", f"shelf-{i}-back", (-xi, yr, z), (xi, y1, z + T)))
+    parts.append(box("back-rail", "spine-top", (-xi, -yr, H - T - rail_h), (xi, yr, H - T)))
+    parts.append(box("back-rail", "spine-bottom", (-xi, -yr, plinth_h + T),
+                     (xi, yr, plinth_h + T + rail_h)))
+    parts.append(box("plinth", "plinth-front", (-xi, y0, 0), (xi, y0 + T, plinth_h)))
+    parts.append(box("plinth", "plinth-back", (-xi, y1 - T, 0), (xi, y1, plinth_h)))
+    return Model(
+        "room-divider", "cabinet",
+        "double-faced open bookcase: shelves facing front and back at each level, a spine "
+        "of two rails between them, kickboards front and back",
+        ("KALLAX shelving unit 77x147 cm for the width and height (ikea_products.csv)",
+         "each face 280 deep, as BILLY 80x28x202 cm (ikea_products.csv)",
+         "shelf spans 764 mm, as BILLY 80's (rules.md section 1); the spine rails' height "
+         "is a tool choice"),
+        up="z", front="-x", offset=(0.0, 300.0, 0.0), parts=tuple(parts))
+
+
 def cabinet_wheels(W=800.0, D=400.0, H=600.0, T=18.0, r=35.0, wheel_w=24.0, inset=60.0,
                    shelf_z=(300.0, 380.0)) -> Model:
     """A low cabinet on four wheels (the paper's figure 5 in 3D): a divider in the middle and
@@ -399,7 +436,7 @@ def wardrobe(W=1000.0, D=580.0, H=2010.0, T=18.0, base=60.0, back_t=3.0, shelf_g
 
 def models() -> list[Model]:
     return [alve(), billy(), cabinet_wheels(), table_4legs(), trestle_table(), desk_panels(),
-            wardrobe(), desk_pedestal(), bookcase_niche()]
+            wardrobe(), desk_pedestal(), bookcase_niche(), room_divider()]
 
 
 # ---------------------------------------------------------------------------- frames

@@ -12,12 +12,13 @@ import trimesh
 from conftest import EXAMPLES, example_generator
 
 NAMES = ["alve", "billy", "cabinet-wheels", "table-4legs", "trestle-table", "desk-panels", "wardrobe",
-         "desk-pedestal", "bookcase-niche"]
+         "desk-pedestal", "bookcase-niche", "room-divider"]
 ROLES = {
     "cabinet": {"side": "v", "top": "ht", "bottom": "hb", "shelf": "ha", "fixed-shelf": "ha",
                 "divider": "v",
                 "back": "k", "door": "fdoor", "drawer": "fdrawer", "handle": "fhandle",
-                "leg": "leg", "wheel": "wheel", "plinth": "plinth", "rail": "rail"},
+                "leg": "leg", "wheel": "wheel", "plinth": "plinth", "rail": "rail",
+                "back-rail": "srail"},
     "table": {"tabletop": "top", "leg": "leg", "apron": "apron", "foot": "ph",
               "stretcher": "stretcher", "side": "vs", "modesty": "modesty", "shelf": "shelf",
               "case-side": "cw", "bottom": "shelf", "back": "hd", "drawer": "hf", "handle": "knob"},

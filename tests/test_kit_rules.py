@@ -15,7 +15,7 @@ from flatpack.solve import AxisSystem, BoxSystem
 from flatpack.verify import check
 
 PARSING_EXAMPLES = ["alve", "billy", "cabinet-wheels", "desk-panels", "table-4legs", "trestle-table",
-                    "wardrobe", "desk-pedestal", "bookcase-niche"]
+                    "wardrobe", "desk-pedestal", "bookcase-niche", "room-divider"]
 
 
 def _match(kit, truth):
@@ -116,6 +116,40 @@ def test_every_connector_drills_every_part_it_joins(example_kits):
             assert holed == {c.parts[0]}  # the wall; the shelf rests on the pins
         else:
             assert holed == set(drilled), (c.id, c.type, holed, drilled)
+
+
+@pytest.mark.parametrize("name", ["billy", "room-divider"])
+def test_every_shelf_on_pins_rests_on_two_pins_under_it(example_kits, name):
+    """Each shelf on pins has two, in front of and behind its middle, both under it: a
+    double-faced unit's shelves are half as deep as the walls whose columns they miss."""
+    _, kit, _ = example_kits[name]
+    parts = {p.id: p for p in kit.parts}
+    pins: dict = {}
+    for c in kit.connectors:
+        if c.type.startswith("shelf-pin"):
+            pins.setdefault((c.parts[1], c.parts[0]), []).extend(c.positions_mm)
+    assert pins
+    shelves = {shelf for shelf, _ in pins}
+    assert shelves == {p.id for p in kit.parts if p.name == "shelf"}
+    for (shelf, wall), pts in pins.items():
+        lo, hi = parts[shelf].box_kit()
+        ys = sorted(p[1] for p in pts)
+        assert len(ys) == 2 and ys[0] < (lo[1] + hi[1]) / 2 < ys[1], (shelf, wall, ys)
+        assert all(lo[1] < y < hi[1] for y in ys), (shelf, wall, ys, lo[1], hi[1])
+
+
+def test_an_open_unit_holds_its_sides_with_fixed_shelves_at_top_and_bottom(example_kits):
+    """room-divider: no top or bottom of the grammar's; its highest and lowest boards are
+    fixed shelves (doweled and cam-locked), every other shelf lies on pins."""
+    _, kit, _ = example_kits["room-divider"]
+    names = {p.id: p.name for p in kit.parts}
+    boards = [p for p in kit.parts if p.name in ("shelf", "fixed-shelf")]
+    z = {p.id: round(float(p.box_kit()[0][2])) for p in boards}
+    ends = {min(z.values()), max(z.values())}
+    assert {p.id for p in boards if p.name == "fixed-shelf"} == {k for k, v in z.items() if v in ends}
+    for c in kit.connectors:
+        if "fixed-shelf" in {names[q] for q in c.parts}:
+            assert not c.type.startswith("shelf-pin"), c
 
 
 def test_holes_are_on_their_faces_and_point_inwards(example_kits):

@@ -585,6 +585,34 @@ def fix_carrying_shelves(drafts: list[Draft], joints: list[Joint], diags: list) 
                              f"({', '.join(fixed)})", fixed)
 
 
+def fix_frame_shelves(drafts: list[Draft], joints: list[Joint], tol: float, diags: list) -> None:
+    """An open unit hung between two sides, with no top, bottom or tabletop (grammar rule
+    c1b, the paper's rules 17-19): its highest and its lowest shelves are what hold the sides
+    together, so they are fixed (doweled and cam-locked, as a top and a bottom), not laid on
+    pins.  On pins alone the sides would fall away from the shelves.  Every shelf at those
+    two levels is fixed: a double-faced unit has one facing each way."""
+    if any(d.name in ("top", "bottom", "tabletop") for d in drafts):
+        return  # a carcass, or a desk whose top holds its sides
+    by = {d.key: d for d in drafts}
+    hung = set()
+    for j in joints:
+        a, b = by.get(j.a), by.get(j.b)
+        if a is not None and b is not None and {a.name, b.name} == {"shelf", "side"}:
+            hung.add(a.key if a.name == "shelf" else b.key)
+    shelves = [by[k] for k in hung]
+    if len(shelves) < 2:
+        return
+    lo = min(float(d.lo[2]) for d in shelves)
+    hi = max(float(d.hi[2]) for d in shelves)
+    fixed = sorted(d.key for d in shelves if d.lo[2] <= lo + tol or d.hi[2] >= hi - tol)
+    for k in fixed:
+        by[k].name = "fixed-shelf"
+        by[k].evidence.append("fixed shelf: the highest or lowest shelf between the sides, "
+                              "which holds them together")
+    _diag(diags, "I135", f"{len(fixed)} shelf(s) at the top and bottom of an open unit made "
+                         f"fixed shelves, to hold its sides together ({', '.join(fixed)})", fixed)
+
+
 def stack_surface_panels(drafts: list[Draft], joints: list[Joint], tol: float,
                          diags: list) -> None:
     """A surface-only top over a surface-only board under it (a round top's face 21 mm
@@ -1509,6 +1537,7 @@ def infer(analysis, config: Config, material: str | None = None) -> SizedKit:
     assign_materials(drafts, config, object_type, diags, material)
     joints = joints_from_parse(drafts, analysis, tol)
     fix_carrying_shelves(drafts, joints, diags)
+    fix_frame_shelves(drafts, joints, tol, diags)
     stack_surface_panels(drafts, joints, tol, diags)
     overlay_inset_backs(drafts, joints, tol, diags)
     close_support_gaps(drafts, joints, pitch, diags)

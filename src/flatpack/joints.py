@@ -459,7 +459,14 @@ class Joiner:
             (u0, u1), (v0, v1) = (v0, v1), (u0, u1)
         z_pin = a.lo[2] - c["below_mm"]
         wall_front, wall_back = b.lo[1], b.hi[1]
-        cols = [wall_front + c["setback_mm"], wall_back - c["setback_mm"]]
+        setback = c["setback_mm"]
+        # the wall's columns, where they lie under the shelf; a shelf that does not reach
+        # one (a double-faced unit's, of half the wall's depth) gets a column of its own
+        # as far in from its own edge
+        cols = [wall_front + setback, wall_back - setback]
+        cols = [y if a.lo[1] + setback / 2 <= y <= a.hi[1] - setback / 2 else
+                (a.lo[1] + setback if y < a.centre[1] else a.hi[1] - setback)
+                for y in cols]
         into_b = np.zeros(3)
         into_b[axis] = -float(side)
         cid = self.new_id()
