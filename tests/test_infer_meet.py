@@ -100,6 +100,21 @@ def test_a_rail_along_a_leg_is_not_cut_to_nothing():
     assert rail.lo[1] == -300
 
 
+def test_a_bought_lattice_gives_way_to_the_legs_it_runs_between():
+    # psb m892: a wire lattice between four legs, bought (2% of its box filled); its box
+    # reaches over the legs.  The legs keep their length; the lattice's box is cut
+    legs = [box(f"p{i}", "leg", (x, y, 0), (x + 15, y + 15, 370), supply="solid")
+            for i, (x, y) in enumerate([(-254, -212), (248, -212), (-254, 205), (248, 205)], 1)]
+    lattice = box("p5", "stretcher", (-264, -226, 15), (273, 227, 309), supply="purchased",
+                  fill=0.02)
+    remove_overlaps(legs + [lattice], [Joint("p1", "p5", 2, 1, "g")], [])
+    for leg in legs:
+        assert leg.lo[2] == 0 and leg.hi[2] == 370
+        ov = np.minimum(leg.hi, lattice.hi) - np.maximum(leg.lo, lattice.lo)
+        assert not np.all(ov > 0.1)
+    assert lattice.size[0] >= 480 and lattice.size[1] >= 400  # cut between the legs
+
+
 def test_a_part_left_apart_is_joined_to_what_it_touches():
     side = box("p1", "side", (0, 0, 0), (18, 400, 700))
     trim = box("p2", "trim", (18, 0, 650), (40, 400, 700))

@@ -1187,7 +1187,10 @@ def _exactness(analysis):
 
 def remove_overlaps(drafts: list[Draft], joints: list[Joint], diags: list,
                     limit_mm: float = 0.1) -> None:
-    """Where two parts still interpenetrate, trim the one that butts (or the smaller)."""
+    """Where two parts still interpenetrate, trim the one that butts (or the smaller).
+    A bought piece that is mostly air in its box (a diagonal X-brace, a wire lattice
+    between the legs) always gives way: its box, not the legs it runs between, is cut
+    (psb m892: the legs were cut to stubs over a lattice's box)."""
     butts = {(j.a, j.b): j for j in joints}
     for _ in range(3):
         changed = False
@@ -1197,23 +1200,30 @@ def remove_overlaps(drafts: list[Draft], joints: list[Joint], diags: list,
                     continue
                 ov = np.minimum(a.hi, b.hi) - np.maximum(a.lo, b.lo)
                 if np.all(ov > limit_mm):
-                    j = butts.get((a.key, b.key))
-                    if j is None and (b.key, a.key) in butts:
-                        continue  # handled when the loop reaches (b, a)
-                    if j is None:
-                        if float(np.prod(a.size)) > float(np.prod(b.size)):
-                            continue
-                        k = int(np.argmin(ov))
-                        side = 1 if a.centre[k] > b.centre[k] else -1
-                    else:
-                        k, side = j.axis, j.side
-                    left = (a.hi[k] - b.hi[k]) if side > 0 else (b.lo[k] - a.lo[k])
-                    if left < 1.0:
-                        # the cut would leave nothing of a (a rail lying along a leg, not
-                        # butting it): cut where the least of a is lost instead
-                        k, side, left = max(_trims(a, b), key=lambda t: t[2] / max(a.size[t[0]], 1e-9))
+                    if _airy(b) and not _airy(a):
+                        continue  # handled when the loop reaches (b, a): b gives way
+                    if _airy(a) and not _airy(b):
+                        k, side, left = _least_trim(a, b)
                         if left < 1.0:
-                            continue  # a lies inside b: nothing to keep; verify reports it
+                            continue
+                    else:
+                        j = butts.get((a.key, b.key))
+                        if j is None and (b.key, a.key) in butts:
+                            continue  # handled when the loop reaches (b, a)
+                        if j is None:
+                            if float(np.prod(a.size)) > float(np.prod(b.size)):
+                                continue
+                            k = int(np.argmin(ov))
+                            side = 1 if a.centre[k] > b.centre[k] else -1
+                        else:
+                            k, side = j.axis, j.side
+                        left = (a.hi[k] - b.hi[k]) if side > 0 else (b.lo[k] - a.lo[k])
+                        if left < 1.0:
+                            # the cut would leave nothing of a (a rail lying along a leg, not
+                            # butting it): cut where the least of a is lost instead
+                            k, side, left = _least_trim(a, b)
+                            if left < 1.0:
+                                continue  # a lies inside b: nothing to keep; verify reports it
                     if side > 0:
                         a.lo[k] = b.hi[k]
                     else:
@@ -1221,6 +1231,16 @@ def remove_overlaps(drafts: list[Draft], joints: list[Joint], diags: list,
                     changed = True
         if not changed:
             break
+
+
+def _airy(d: Draft) -> bool:
+    """A bought piece that fills little of its box (see ``assign_materials``)."""
+    return d.supply == "purchased" and d.fill < CURVED_FILL
+
+
+def _least_trim(a: Draft, b: Draft) -> tuple[int, int, float]:
+    """The cut taking b's box out of a that keeps the largest share of a."""
+    return max(_trims(a, b), key=lambda t: t[2] / max(a.size[t[0]], 1e-9))
 
 
 def _trims(a: Draft, b: Draft) -> list[tuple[int, int, float]]:
