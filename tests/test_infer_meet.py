@@ -232,6 +232,9 @@ def test_verify_names_what_would_not_go_together():
     assert not r["ok"] and r["degenerate_parts"] == [flat.id] and r["islands"]
     line = problems(r)
     assert "parts of no thickness" in line and "joined to nothing" in line and flat.id in line
+    # named as the cut list names them, where the kit gives its labels
+    named = problems(r, {p.id: p.label for p in alone.parts})
+    assert flat.label in named and flat.id not in named.replace(flat.label, "")
 
 
 def _parsed(fills, joints):

@@ -49,7 +49,8 @@ def build_kit(model: str, options, config, *, material=None, timer=None, nest_op
     report = check(kit)
     if not report["ok"]:
         raise FabricationError("the parts found would not go together as a kit: "
-                               + problems(report), stage="joints",
+                               + problems(report, {p.id: p.label for p in kit.parts}),
+                               stage="joints",
                                details=f"grammar {parse.grammar}: {parse.summary()}")
     if nest_parts:
         from .nest import nest

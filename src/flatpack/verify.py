@@ -148,12 +148,15 @@ PROBLEMS = {  # report key: what it means to the person assembling the kit
 }
 
 
-def problems(report: dict) -> str:
-    """One line naming what makes a kit unbuildable ('' when it is buildable)."""
+def problems(report: dict, labels: dict | None = None) -> str:
+    """One line naming what makes a kit unbuildable ('' when it is buildable); ``labels``
+    (part id -> label) names the parts as the cut list would, as no file is written."""
+    labels = labels or {}
     out = []
     for key, what in PROBLEMS.items():
-        names = list(dict.fromkeys(str(x[0] if isinstance(x, tuple) else x)
-                                   for x in report.get(key) or []))
+        names = list(dict.fromkeys(labels.get(str(i), str(i)) for i in
+                                   (x[0] if isinstance(x, tuple) else x
+                                    for x in report.get(key) or [])))
         if names:
             out.append(f"{len(names)} {what} ({', '.join(names[:4])}"
                        f"{' ...' if len(names) > 4 else ''})")
