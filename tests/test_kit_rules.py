@@ -152,6 +152,13 @@ def test_an_open_unit_holds_its_sides_with_fixed_shelves_at_top_and_bottom(examp
             assert not c.type.startswith("shelf-pin"), c
 
 
+def test_two_parts_side_by_side_in_depth_are_named_front_and_back(example_kits):
+    # room-divider: a kickboard at the front and one at the back, at one height
+    _, kit, _ = example_kits["room-divider"]
+    plinths = {p.label.split("-", 2)[-1]: p.box_kit()[0][1] for p in kit.parts if p.name == "plinth"}
+    assert set(plinths) == {"front", "back"} and plinths["front"] < plinths["back"]
+
+
 def test_holes_are_on_their_faces_and_point_inwards(example_kits):
     _, kit, _ = example_kits["billy"]
     for p in kit.parts:

@@ -1596,6 +1596,10 @@ def _qualify(drafts: list[Draft]) -> None:
                         d.qualifier = "left" if d.centre[0] < 0 else "right"
             elif abs(a.centre[0] - b.centre[0]) > 1:
                 a.qualifier, b.qualifier = "left", "right"
+            elif abs(a.centre[2] - b.centre[2]) <= 1 and abs(a.centre[1] - b.centre[1]) > 1:
+                # side by side in depth (a double-faced unit's kickboards)
+                a, b = sorted(ds, key=lambda d: d.centre[1])
+                a.qualifier, b.qualifier = "front", "back"
             else:
                 a, b = sorted(ds, key=lambda d: d.centre[2])
                 a.qualifier, b.qualifier = "lower", "upper"
