@@ -152,6 +152,29 @@ def test_an_open_unit_holds_its_sides_with_fixed_shelves_at_top_and_bottom(examp
             assert not c.type.startswith("shelf-pin"), c
 
 
+@pytest.mark.parametrize("name", ["billy", "room-divider"])
+def test_banded_edges_face_out_of_the_piece(example_kits, name):
+    """Edge banding goes on the edges a viewer sees: the front plane of the piece, and in
+    an open-backed room divider its back plane too, never the edges at its spine."""
+    _, kit, _ = example_kits[name]
+    lo = np.min([p.box_kit()[0] for p in kit.parts], axis=0)
+    hi = np.max([p.box_kit()[1] for p in kit.parts], axis=0)
+    planes = {"billy": [lo[1]], "room-divider": [lo[1], hi[1]]}[name]
+    seen = set()
+    for p in kit.parts:
+        plo, phi = p.box_kit()
+        for face in p.edge_banding:
+            n = -(p.matrix[:3, :3] @ np.array(FACE_AXIS[face], float))
+            assert abs(n[1]) > 0.9, (p.label, face)  # a front or back edge
+            y = phi[1] if n[1] > 0 else plo[1]
+            assert min(abs(y - q) for q in planes) <= 25.0, (p.label, face, y)
+            seen.add(round(float(np.sign(n[1]))))
+    assert seen == ({-1} if name == "billy" else {-1, 1})
+    if name == "room-divider":
+        shelves = [p for p in kit.parts if p.name == "shelf"]
+        assert all(len(p.edge_banding) == 1 for p in shelves)
+
+
 def test_two_parts_side_by_side_in_depth_are_named_front_and_back(example_kits):
     # room-divider: a kickboard at the front and one at the back, at one height
     _, kit, _ = example_kits["room-divider"]

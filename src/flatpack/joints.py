@@ -650,7 +650,14 @@ def _labels(drafts: list[Draft]) -> dict:
     return out
 
 
-def _banding(d: Draft, fr: Frame, centre) -> tuple[str, ...]:
+def _banding(d: Draft, fr: Frame, back_y: float | None = None,
+             others: tuple = ()) -> tuple[str, ...]:
+    """The edges of a part that get edge banding.  "visible": the edge facing the front of
+    the piece (-Y in the kit frame); where the piece is open at the back (``back_y``: a
+    cabinet with no back panel, whose back plane is there), also the edge on that plane,
+    and then the front edge only if no panel stands just before it at its height (the
+    shelf facing the other way, in a double-faced unit: a room divider is seen from both
+    sides, and its shelves' edges at the spine face each other)."""
     rules = d.banding
     if not rules or d.supply != "sheet":
         return ()
@@ -658,14 +665,26 @@ def _banding(d: Draft, fr: Frame, centre) -> tuple[str, ...]:
         return ("back", "front", "left", "right")
     out = []
     if "visible" in rules:
-        # the edge that faces the front of the piece (-Y in the kit frame)
+        seen_from_back = back_y is not None and d.hi[1] >= back_y - TOL.joint_mm
+        front_hidden = seen_from_back and any(_just_before(e, d) for e in others if e is not d)
         for face, inward in FACE_AXIS.items():
             if face in ("top", "bottom"):
                 continue
             normal_kit = -(fr.rot @ np.array(inward))
-            if normal_kit[1] < -0.9:
+            if (normal_kit[1] < -0.9 and not front_hidden) or (seen_from_back and normal_kit[1] > 0.9):
                 out.append(face)
     return tuple(sorted(out))
+
+
+def _just_before(e: Draft, d: Draft) -> bool:
+    """Sheet panel e stands just before d's front edge (nearer than twice d's thickness: a
+    spine rail's width between them), across most of its width and at its height."""
+    gap_mm = 2.0 * d.thickness_mm
+    if e.supply != "sheet" or not (d.lo[1] - gap_mm <= e.hi[1] <= d.lo[1] + TOL.joint_mm):
+        return False
+    ox = min(d.hi[0], e.hi[0]) - max(d.lo[0], e.lo[0])
+    oz = min(d.hi[2], e.hi[2]) - max(d.lo[2], e.lo[2])
+    return ox >= 0.5 * (d.hi[0] - d.lo[0]) and oz >= 0.5 * (d.hi[2] - d.lo[2])
 
 
 def _cut_size(size, banding, band_mm):
@@ -680,13 +699,15 @@ def join(sized: SizedKit, config: Config, *, name: str, source: dict) -> Kit:
     j.run()
     labels = _labels(sized.drafts)
     order = sorted(sized.drafts, key=lambda d: labels[d.key])
+    open_back = sized.object_type == "cabinet" and not any(d.name == "back" for d in sized.drafts)
+    back_y = float(max(d.hi[1] for d in sized.drafts)) if open_back else None
     pid = {d.key: f"P{i:02d}" for i, d in enumerate(order, start=1)}
     parts = []
     for d in order:
         fr = j.frames[d.key]
         size = tuple(round(float(v), 3) for v in fr.size)
         mat = config.materials.get(d.material)
-        band = _banding(d, fr, j.centre)
+        band = _banding(d, fr, back_y, tuple(sized.drafts))
         cut = _cut_size(size, band, mat.edge_band_mm if mat else 0.0) if d.supply == "sheet" else size
         grain = "none"
         if mat is not None and mat.grain:
