@@ -77,7 +77,10 @@ class Integral:
 
     def __init__(self, mask: np.ndarray):
         s = np.zeros(tuple(d + 1 for d in mask.shape), dtype=np.int32)
-        s[1:, 1:, 1:] = mask.astype(np.int32).cumsum(0).cumsum(1).cumsum(2)
+        inner = s[1:, 1:, 1:]  # summed in place: no temporary grids
+        np.cumsum(mask, axis=0, dtype=np.int32, out=inner)
+        np.cumsum(inner, axis=1, out=inner)
+        np.cumsum(inner, axis=2, out=inner)
         self.s = s
         self.shape = np.array(mask.shape)
 
@@ -116,20 +119,12 @@ def seed_pieces(filled: np.ndarray, panel_max_vox: int, stick_max_vox: int,
     """(lo, hi, class) of every 6-connected piece of panel or stick voxels of one class
     with at least ``min_voxels`` voxels, by class and then in raster order of its first
     voxel (the order ``ndimage.label`` would give)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     flat, runs, pairs = filled_runs(filled)
     n = len(flat)
     if n == 0:
         return []
     cls = classify_runs(runs, panel_max_vox, stick_max_vox)
-    edges = np.concatenate(pairs)
-    same = (cls[edges[:, 0]] == cls[edges[:, 1]]) & (cls[edges[:, 0]] != JUNCTION)
-    edges = edges[same]
-    graph = coo_matrix((np.ones(len(edges), dtype=np.int8), (edges[:, 0], edges[:, 1])),
-                       shape=(n, n))
-    _, label = connected_components(graph, directed=False)
+    label = _same_class_pieces(cls, np.concatenate(pairs), JUNCTION)
     keep = cls != JUNCTION
     if not keep.any():
         return []
@@ -148,6 +143,35 @@ def seed_pieces(filled: np.ndarray, panel_max_vox: int, stick_max_vox: int,
     big = big[np.lexsort((first[big], value[big]))]
     return [(tuple(int(v) for v in lo[i]), tuple(int(v) for v in hi[i]), int(value[i]))
             for i in big]
+
+
+@njit(cache=True, nogil=True)
+def _same_class_pieces(cls, edges, junction):  # pragma: no cover
+    """A label per voxel: voxels joined by ``edges`` (neighbour pairs) of one class other
+    than ``junction`` share it (union-find; the labels' numbering means nothing)."""
+    n = cls.shape[0]
+    parent = np.arange(n)
+    for e in range(edges.shape[0]):
+        a, b = edges[e, 0], edges[e, 1]
+        if cls[a] != cls[b] or cls[a] == junction:
+            continue
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        while parent[b] != b:
+            parent[b] = parent[parent[b]]
+            b = parent[b]
+        if a != b:
+            if a < b:
+                parent[b] = a
+            else:
+                parent[a] = b
+    for i in range(n):
+        r = i
+        while parent[r] != r:
+            r = parent[r]
+        parent[i] = r
+    return parent
 
 
 def _main_layers(coords: np.ndarray, piece: np.ndarray, value: np.ndarray, lo: np.ndarray,
@@ -962,47 +986,70 @@ def _seam_points(mesh, pitch: float):
 
 
 @njit(cache=True, nogil=True)
-def _clip_areas(tris: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:  # pragma: no cover
-    """Area of each 2D triangle (m, 3, 2) clipped to the rectangle [lo, hi]
-    (Sutherland-Hodgman: four half-planes leave at most seven corners)."""
-    out = np.zeros(tris.shape[0])
+def _clip_area(tris, t, lo, hi, pts, nxt_pts) -> float:  # pragma: no cover
+    """Area of the 2D triangle ``tris[t]`` clipped to the rectangle [lo, hi]
+    (Sutherland-Hodgman: four half-planes leave at most seven corners); ``pts`` and
+    ``nxt_pts`` (8, 2) are scratch."""
+    n = 3
+    for v in range(3):
+        pts[v, 0], pts[v, 1] = tris[t, v, 0], tris[t, v, 1]
+    for axis in range(2):
+        for side in range(2):
+            bound = lo[axis] if side == 0 else hi[axis]
+            m = 0
+            for i in range(n):
+                j = (i + 1) % n
+                cur, nxt = pts[i, axis], pts[j, axis]
+                cin = cur >= bound if side == 0 else cur <= bound
+                nin = nxt >= bound if side == 0 else nxt <= bound
+                if cin:
+                    nxt_pts[m, 0], nxt_pts[m, 1] = pts[i, 0], pts[i, 1]
+                    m += 1
+                if cin != nin:
+                    f = (bound - cur) / (nxt - cur)
+                    nxt_pts[m, 0] = pts[i, 0] + f * (pts[j, 0] - pts[i, 0])
+                    nxt_pts[m, 1] = pts[i, 1] + f * (pts[j, 1] - pts[i, 1])
+                    m += 1
+            n = m
+            pts[:n] = nxt_pts[:n]
+            if n < 3:
+                return 0.0
+    acc = 0.0
+    for i in range(n):
+        j = (i + 1) % n
+        acc += pts[i, 0] * pts[j, 1] - pts[i, 1] * pts[j, 0]
+    return 0.5 * abs(acc)
+
+
+@njit(cache=True, nogil=True)
+def _plane_hits(c_sorted, order, bmin_s, bmax_s, corners, bmin, bmax, area, i0, i1, face,
+                window, lo, hi, grow, cap):  # pragma: no cover
+    """The triangles of sorted rows i0..i1 within ``window`` of ``face`` whose boxes
+    overlap the rectangle [lo, hi], in the mesh's order (at most ``cap``): their
+    indices, their areas clipped to the rectangle, and whether each lies wholly inside
+    the rectangle grown by ``grow``."""
+    ids = np.empty(i1 - i0, dtype=np.int64)
+    m = 0
+    for j in range(i0, i1):
+        if (abs(c_sorted[j] - face) <= window and bmax_s[j, 0] > lo[0] and bmax_s[j, 1] > lo[1]
+                and bmin_s[j, 0] < hi[0] and bmin_s[j, 1] < hi[1]):
+            ids[m] = order[j]
+            m += 1
+    ids = np.sort(ids[:m])[:cap]
+    a = np.empty(len(ids))
+    inner = np.empty(len(ids), dtype=np.bool_)
     pts = np.empty((8, 2))
     nxt_pts = np.empty((8, 2))
-    for t in range(tris.shape[0]):
-        n = 3
-        for v in range(3):
-            pts[v, 0], pts[v, 1] = tris[t, v, 0], tris[t, v, 1]
-        for axis in range(2):
-            for side in range(2):
-                bound = lo[axis] if side == 0 else hi[axis]
-                m = 0
-                for i in range(n):
-                    j = (i + 1) % n
-                    cur, nxt = pts[i, axis], pts[j, axis]
-                    cin = cur >= bound if side == 0 else cur <= bound
-                    nin = nxt >= bound if side == 0 else nxt <= bound
-                    if cin:
-                        nxt_pts[m, 0], nxt_pts[m, 1] = pts[i, 0], pts[i, 1]
-                        m += 1
-                    if cin != nin:
-                        f = (bound - cur) / (nxt - cur)
-                        nxt_pts[m, 0] = pts[i, 0] + f * (pts[j, 0] - pts[i, 0])
-                        nxt_pts[m, 1] = pts[i, 1] + f * (pts[j, 1] - pts[i, 1])
-                        m += 1
-                n = m
-                pts[:n] = nxt_pts[:n]
-                if n < 3:
-                    break
-            if n < 3:
-                break
-        if n < 3:
-            continue
-        acc = 0.0
-        for i in range(n):
-            j = (i + 1) % n
-            acc += pts[i, 0] * pts[j, 1] - pts[i, 1] * pts[j, 0]
-        out[t] = 0.5 * abs(acc)
-    return out
+    for r in range(len(ids)):
+        i = ids[r]
+        whole = (bmin[i, 0] >= lo[0] and bmin[i, 1] >= lo[1]
+                 and bmax[i, 0] <= hi[0] and bmax[i, 1] <= hi[1])
+        a[r] = area[i]
+        if a[r] > 1.0 and not whole:  # a triangle wholly inside needs no clipping
+            a[r] = _clip_area(corners, i, lo, hi, pts, nxt_pts)
+        inner[r] = (bmin[i, 0] >= lo[0] - grow and bmin[i, 1] >= lo[1] - grow
+                    and bmax[i, 0] <= hi[0] + grow and bmax[i, 1] <= hi[1] + grow)
+    return ids, a, inner
 
 
 class _Facing(NamedTuple):
@@ -1015,6 +1062,8 @@ class _Facing(NamedTuple):
     area: np.ndarray  # (n,)
     order: np.ndarray  # indices sorting c
     c_sorted: np.ndarray
+    bmin_sorted: np.ndarray  # bmin and bmax in the order of c_sorted
+    bmax_sorted: np.ndarray
 
 
 class FacePlanes:
@@ -1026,6 +1075,7 @@ class FacePlanes:
         n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
         norm = np.linalg.norm(n, axis=1)
         self.by = {}
+        self.refined: dict = {}  # refine_box's answers, by voxel box and grid
         for k in range(3):
             o = [j for j in range(3) if j != k]
             for sign in (1, -1):
@@ -1033,9 +1083,9 @@ class FacePlanes:
                 t = tri[sel]
                 c = t[:, :, k].mean(axis=1)
                 order = np.argsort(c, kind="stable")
-                self.by[(k, sign)] = _Facing(c, t[:, :, o], t[:, :, o].min(axis=1),
-                                             t[:, :, o].max(axis=1), norm[sel] / 2, order,
-                                             c[order])
+                bmin, bmax = t[:, :, o].min(axis=1), t[:, :, o].max(axis=1)
+                self.by[(k, sign)] = _Facing(c, t[:, :, o], bmin, bmax, norm[sel] / 2, order,
+                                             c[order], bmin[order], bmax[order])
 
     def area_by_plane(self, k, sign, face, window, lo2, hi2, own: dict | None = None) -> dict:
         """Area of the triangles on each plane near ``face`` clipped to the rectangle
@@ -1043,24 +1093,17 @@ class FacePlanes:
         wholly inside the rectangle grown by ``window`` (a part's own face, not one of a
         larger part running on past it)."""
         f = self.by[(k, sign)]
-        c, t2, bmin, bmax, area = f.c, f.corners, f.bmin, f.bmax, f.area
         # the triangles near the plane, found in the sorted plane coordinates
-        near = f.order[np.searchsorted(f.c_sorted, face - window, side="left"):
-                       np.searchsorted(f.c_sorted, face + window, side="right")]
-        near = np.sort(near[np.abs(c[near] - face) <= window])
-        sel = np.all(bmax[near] > lo2, axis=1) & np.all(bmin[near] < hi2, axis=1)
-        idx = near[sel][:2000]
-        # a triangle wholly inside the rectangle needs no clipping
-        whole = np.all(bmin[idx] >= lo2, axis=1) & np.all(bmax[idx] <= hi2, axis=1)
-        a = area[idx].copy()
-        clip = (a > 1.0) & ~whole
-        if clip.any():
-            a[clip] = _clip_areas(np.ascontiguousarray(t2[idx[clip]], dtype=np.float64),
-                                  np.asarray(lo2, dtype=np.float64), np.asarray(hi2, dtype=np.float64))
+        i0 = int(np.searchsorted(f.c_sorted, face - window, side="left"))
+        i1 = int(np.searchsorted(f.c_sorted, face + window, side="right"))
+        if i1 <= i0:
+            return {}
+        idx, a, inner = _plane_hits(f.c_sorted, f.order, f.bmin_sorted, f.bmax_sorted,
+                                    f.corners, f.bmin, f.bmax, f.area, i0, i1, float(face),
+                                    float(window), np.asarray(lo2, dtype=np.float64),
+                                    np.asarray(hi2, dtype=np.float64), float(window), 2000)
         out: dict = {}
-        inner = (np.all(bmin[idx] >= np.asarray(lo2) - window, axis=1)
-                 & np.all(bmax[idx] <= np.asarray(hi2) + window, axis=1))
-        for ci, ai, ii in zip(c[idx].tolist(), a.tolist(), inner.tolist()):
+        for ci, ai, ii in zip(f.c[idx].tolist(), a.tolist(), inner.tolist()):
             if ai > 0:
                 key = round(ci * 4) / 4
                 out[key] = out.get(key, 0.0) + ai
@@ -1079,6 +1122,15 @@ def refine_box(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float 
     are wound inside out, part by part: where the planes facing the wrong way find both
     faces of an axis and those facing the right way do not, they are taken.
     """
+    key = (tuple(p.lo), tuple(p.hi), window, grid.pitch_mm, tuple(grid.origin_mm.tolist()))
+    if key not in planes.refined:  # the box alone decides: the lexer asks again and again
+        planes.refined[key] = _refined_faces(p, grid, planes, window)
+    lo_mm, hi_mm = planes.refined[key]
+    return replace(p, lo_mm=lo_mm, hi_mm=hi_mm)
+
+
+def _refined_faces(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float):
+    """refine_box's faces (lo_mm, hi_mm) of a primitive's voxel box."""
     pitch = grid.pitch_mm
     lo = grid.to_mm(p.lo)
     hi = grid.to_mm(p.hi)
@@ -1092,7 +1144,7 @@ def refine_box(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float 
         new_lo, new_hi, moved = _refine_faces(
             lo, hi, lambda k: _footprint(first_lo, first_hi, k, pitch), planes, pitch, window)
     _refine_edges(new_lo, new_hi, moved, planes, pitch)
-    return replace(p, lo_mm=tuple(float(v) for v in new_lo), hi_mm=tuple(float(v) for v in new_hi))
+    return tuple(float(v) for v in new_lo), tuple(float(v) for v in new_hi)
 
 
 def _refine_faces(lo, hi, footprint, planes: FacePlanes, pitch: float, window: float):
@@ -1738,31 +1790,47 @@ def _plane_cover(planes, u: int, plane: float, lo_mm, hi_mm, pitch: float,
     hi2 = np.array([hi_mm[o[0]], hi_mm[o[1]]])
     for sign in (1, -1):
         f = planes.by[(u, sign)]
-        c, t2, bmin, bmax = f.c, f.corners, f.bmin, f.bmax
-        sel = (np.abs(c - plane) <= 0.4 * pitch) & np.all(bmax > lo2, axis=1) & np.all(bmin < hi2, axis=1)
-        for i in np.flatnonzero(sel)[:4000]:
-            tri = t2[i]
-            ix = np.flatnonzero((cx >= bmin[i, 0]) & (cx <= bmax[i, 0]))
-            iy = np.flatnonzero((cy >= bmin[i, 1]) & (cy <= bmax[i, 1]))
-            if not len(ix) or not len(iy):
-                continue
-            px, py = np.meshgrid(cx[ix], cy[iy], indexing="ij")
-            inside = _in_triangle(px, py, tri)
-            hit[np.ix_(ix, iy)] |= inside
+        i0 = int(np.searchsorted(f.c_sorted, plane - 0.4 * pitch, side="left"))
+        i1 = int(np.searchsorted(f.c_sorted, plane + 0.4 * pitch, side="right"))
+        if i1 <= i0:
+            continue
+        bx, bn = f.bmax_sorted[i0:i1], f.bmin_sorted[i0:i1]
+        sel = ((np.abs(f.c_sorted[i0:i1] - plane) <= 0.4 * pitch) & (bx[:, 0] > lo2[0])
+               & (bx[:, 1] > lo2[1]) & (bn[:, 0] < hi2[0]) & (bn[:, 1] < hi2[1]))
+        rows = np.sort(f.order[i0:i1][sel])[:4000]
+        if len(rows):
+            _raster_triangles(hit, cx, cy, f.corners, f.bmin, f.bmax, rows)
     if gap:  # a reveal narrower than a voxel (two fronts edge to edge) counts as covered
         hit = ndimage.binary_dilation(hit, structure=np.ones((3, 3), dtype=bool))
     return float(hit.mean())
 
 
-def _in_triangle(px, py, tri) -> np.ndarray:
-    (x0, y0), (x1, y1), (x2, y2) = tri
-    d = (y1 - y2) * (x0 - x2) + (x2 - x1) * (y0 - y2)
-    if abs(d) < 1e-12:
-        return np.zeros(px.shape, dtype=bool)
-    a = ((y1 - y2) * (px - x2) + (x2 - x1) * (py - y2)) / d
-    b = ((y2 - y0) * (px - x2) + (x0 - x2) * (py - y2)) / d
-    e = -1e-9
-    return (a >= e) & (b >= e) & (1 - a - b >= e)
+@njit(cache=True, nogil=True)
+def _raster_triangles(hit, cx, cy, corners, bmin, bmax, rows) -> None:  # pragma: no cover
+    """Mark the cells (centres cx x cy, both ascending) that the 2D triangles
+    ``corners[rows]`` cover, edges included; ``bmin``/``bmax`` their boxes."""
+    for r in range(rows.shape[0]):
+        i = rows[r]
+        a0 = np.searchsorted(cx, bmin[i, 0], side="left")
+        a1 = np.searchsorted(cx, bmax[i, 0], side="right")
+        b0 = np.searchsorted(cy, bmin[i, 1], side="left")
+        b1 = np.searchsorted(cy, bmax[i, 1], side="right")
+        if a1 <= a0 or b1 <= b0:
+            continue
+        x0, y0 = corners[i, 0, 0], corners[i, 0, 1]
+        x1, y1 = corners[i, 1, 0], corners[i, 1, 1]
+        x2, y2 = corners[i, 2, 0], corners[i, 2, 1]
+        d = (y1 - y2) * (x0 - x2) + (x2 - x1) * (y0 - y2)
+        if abs(d) < 1e-12:
+            continue
+        for ia in range(a0, a1):
+            px = cx[ia]
+            for ib in range(b0, b1):
+                py = cy[ib]
+                a = ((y1 - y2) * (px - x2) + (x2 - x1) * (py - y2)) / d
+                b = ((y2 - y0) * (px - x2) + (x0 - x2) * (py - y2)) / d
+                if a >= -1e-9 and b >= -1e-9 and 1 - a - b >= -1e-9:
+                    hit[ia, ib] = True
 
 
 def _faces_across(faces, u: int, planes, lo_mm, hi_mm, pitch: float, share: float) -> bool:
