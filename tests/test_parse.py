@@ -501,3 +501,28 @@ def test_a_gondola_lying_in_its_file_stands_up_and_parses():
     assert a.placed.extents_mm[2] == max(a.placed.extents_mm)
     assert "c19b" in a.parse.derivation
     assert sorted(set(a.parse.labels.values())) == ["back-rail", "plinth", "post", "shelf"]
+
+
+def test_a_stick_lying_along_is_not_upright():
+    boxes = [("h", (0, 0, 40), (60, 60, 42)), ("pole", (3, 2, 34), (5, 58, 42)),
+             ("leg", (2, 2, 0), (6, 6, 40)), ("v", (0, 0, 15), (2, 60, 40))]
+    graph = graph_from_boxes(boxes).main
+    geo = P.Geometry(graph)
+    lo, hi = zip(*(graph.primitives.box_mm(p) for p in graph.primitives.items))
+    nodes = [P.PNode(i, "x", frozenset({i}), tuple(a), tuple(b), True)
+             for i, (a, b) in enumerate(zip(lo, hi))]
+    # the rail lies along y; the leg stands; a wide side panel (a board wider than it is
+    # tall, the sides of the box under a glass top: IKEA LIDEN) is no stick at all
+    assert [geo.upright(n) for n in nodes[1:]] == [False, True, True]
+
+
+@needs_shared()
+def test_side_rails_reaching_through_the_top_are_aprons_not_spindles():
+    # psb m894: the long rails' boxes reach up through the top to its upper face.  Read
+    # as spindles standing on the cross rails, they made the legs butt them, and the fit
+    # cut the legs 115 mm short of the top
+    from flatpack.pipeline import AnalysisOptions, analyse
+    a = analyse(SHARED / "psb_m894.off", AnalysisOptions(furniture_type="table"))
+    assert a.parse.ok, a.parse.reason
+    assert "spindle" not in a.parse.labels.values()
+    assert sorted(set(a.parse.labels.values())) == ["apron", "leg", "tabletop"]

@@ -210,6 +210,13 @@ class Geometry:
     def tall(self, a):
         return (a.hi[2] - a.lo[2]) >= 0.5 * self.size[2]
 
+    def upright(self, a):
+        """Not a stick lying along: a stick (its longest extent three times its next) is
+        upright when that extent is its height; a panel or a block always is."""
+        size = [a.hi[k] - a.lo[k] for k in range(3)]
+        first, second = sorted(size, reverse=True)[:2]
+        return first < 3 * second or size[2] >= first
+
     def long(self, a, ax):
         return (a.hi[ax] - a.lo[ax]) >= 0.5 * self.size[ax]
 
@@ -293,6 +300,7 @@ GEOMETRIC = {
     "off_floor": lambda g, a, lit: not g.on_floor(a[0]),
     "near_top": lambda g, a, lit: g.near_top(a[0]),
     "tall": lambda g, a, lit: g.tall(a[0]),
+    "upright": lambda g, a, lit: g.upright(a[0]),
     "long": lambda g, a, lit: g.long(a[0], AX[lit[0]]),
     "centred": lambda g, a, lit: g.centred(a[0], AX[lit[0]]),
     "low": lambda g, a, lit: a[0].hi[2] <= g.lo[2] + 0.25 * g.size[2],
@@ -602,8 +610,8 @@ class Tracer:
         self._index_consumers()
 
     # -- fail fast: a primitive no rule can ever take
-    STATIC_UNARY = ("on_floor", "off_floor", "near_top", "tall", "long", "centred", "low", "rail",
-                    "strip")
+    STATIC_UNARY = ("on_floor", "off_floor", "near_top", "tall", "upright", "long", "centred",
+                    "low", "rail", "strip")
     # about the node and its neighbours' kinds: true on the primitives as they are, or never
     NEIGHBOUR_UNARY = ("shallower",)
 
@@ -1109,8 +1117,8 @@ class Tracer:
     MONOTONE = {"below", "above", "left_of", "right_of", "front_of", "behind", "spans",
                 "between", "within", "overlaps", "level", "smaller", "mirror", "at_back",
                 "at_front", "covers", "precedes", "touches", "reaches", "on_floor",
-                "off_floor", "near_top", "tall", "long", "centred", "low", "rail", "strip",
-                "has_neighbour", "bounded", "bridges", "under", "stands_on", "shallower"}
+                "off_floor", "near_top", "tall", "upright", "long", "centred", "low", "rail",
+                "strip", "has_neighbour", "bounded", "bridges", "under", "stands_on", "shallower"}
 
     def _leaf_only(self):
         """Primitives that only rules of terminals (leaf rules) can take.  Such a rule's
