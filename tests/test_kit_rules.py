@@ -480,6 +480,27 @@ def test_parts_touching_along_an_edge_only_get_no_connector():
     assert not j.sink.problems and not j.connectors and j.by_joint[("p4", "p1")] == []
 
 
+def test_a_joint_too_narrow_for_its_dowel_takes_the_next_smaller_pin():
+    # psb m904: the plant stand's legs meet its slats on 8 mm, and an 8 mm dowel needs 9:
+    # its holes lay off the slats' faces (W301).  A 6 mm dowel fits; narrower still, a
+    # screw through a thin part; where even that would not reach, the dowel is reported
+    from flatpack.infer import Joint
+    leg = _draft("p1", "leg", (0, 0, 0), (30, 30, 400), 2)
+    slat = _draft("p2", "spindle", (22, 0, 400), (52, 30, 800), 2)  # 8 mm over the leg
+    j = _joined([leg, slat], [Joint("p2", "p1", 2, 1, "size")])
+    assert not j.sink.problems, j.sink.problems
+    assert [c.type for c in j.connectors] == ["dowel-6x30"]
+    assert "dowel-8x30 needs 9 mm of contact" in j.connectors[0].evidence[0]
+    apron = _draft("p3", "apron", (0, 0, 100), (300, 6, 112), 1)  # 6 mm thick
+    rail = _draft("p4", "apron", (0, 6, 100), (6, 200, 112), 0)  # meets it on 6 mm
+    j = _joined([apron, rail], [Joint("p4", "p3", 1, 1, "size")])
+    assert not j.sink.problems, j.sink.problems
+    assert [c.type for c in j.connectors] == ["screw-3.5x16"]
+    block = _draft("p5", "trim", (-25, 0, 370), (0, 5, 395), 0)  # 5 mm on a 30 mm leg
+    j = _joined([leg, block], [Joint("p5", "p1", 0, -1, "size")])
+    assert [c.type for c in j.connectors] == [] and j.sink.problems
+
+
 def test_spare_shelf_pin_holes_give_way_to_the_next_shelfs_pins():
     # two shelves 96 mm apart (three System 32 steps) in one wall: the upper shelf's spare
     # holes reach down to where the lower shelf's own pins go

@@ -65,6 +65,10 @@ def connector_catalog() -> tuple[dict, list]:
     for name, c in cons.items():
         if c.get("kind") not in ("pin", "cam", "support", "hinge", "screwed"):
             raise InputError(f"{path}: connectors.{name}.kind {c.get('kind')!r} is unknown")
+        smaller = c.get("smaller")
+        if smaller is not None and (c["kind"] != "pin" or cons.get(smaller, {}).get("kind") != "pin"):
+            raise InputError(f"{path}: connectors.{name}.smaller {smaller!r} is no pin "
+                             "for a pin")
     return cons, rules
 
 
@@ -386,8 +390,32 @@ class Joiner:
             axis=tuple(float(x) + 0.0 for x in axis), joint=joint, evidence=tuple(evidence)))
         return cid
 
+    def fitting_pin(self, ctype: str, a: Draft, b: Draft, axis: int) -> tuple[str, list]:
+        """The pin the joint has room for (a's end meets b's face along ``axis``):
+        ``ctype``, or the first of its ``smaller`` chain whose width (and a millimetre)
+        the parts' contact holds.  A screw through b must still bite half its depth into
+        a.  When none fits, ``ctype``: its holes are reported where they miss.  Returns
+        (connector, evidence)."""
+        width = _contact_width(a, b, axis)
+        through = float(b.hi[axis] - b.lo[axis])
+        c, why = ctype, []
+        while c is not None:
+            con = self.cons[c]
+            need = max(con["diameter_mm"], con.get("end_diameter_mm", 0.0)) + 1.0
+            reach = con["depth_face_mm"] > 0 or (
+                through + 0.5 * con["depth_end_mm"] <= con["length_mm"])
+            if width >= need and reach:
+                return c, why
+            nxt = con.get("smaller")
+            if nxt:
+                why.append(f"{c} needs {need:g} mm of contact, the parts meet on "
+                           f"{width:.1f} mm: {nxt} instead" if width < need else
+                           f"{c} through {through:.0f} mm would not reach: {nxt} instead")
+            c = nxt
+        return ctype, []
+
     # -- connector kinds
-    def pins(self, ctype, a, b, axis, side, skip=()):
+    def pins(self, ctype, a, b, axis, side, skip=(), why=()):
         c = self.cons[ctype]
         plane, u, (u0, u1), v, vm, _ = joint_line(a, b, axis, side)
         pos = spread(u0, u1, c["first_mm"], c["spacing_mm"], c["min_count"])
@@ -409,8 +437,9 @@ class Joiner:
         if not pts:
             return None, []
         length = u1 - u0
-        ev = [f"{len(pts)} x {ctype} over a {length:.0f} mm joint: one per "
-              f"{c['spacing_mm']:g} mm plus one, at least {c['min_count']} ({c.get('source', '')})"]
+        ev = list(why) + [f"{len(pts)} x {ctype} over a {length:.0f} mm joint: one per "
+                          f"{c['spacing_mm']:g} mm plus one, at least {c['min_count']} "
+                          f"({c.get('source', '')})"]
         self.emit(ctype, (b.key, a.key), pts, -into_b, f"{a.name}-{b.name}", ev)
         return cid, pos
 
@@ -593,7 +622,9 @@ class Joiner:
                     if a.supply == "purchased" and ctype == "hanger-bolt-m8":
                         cid, _ = self.screwed("plate-screw-4x16", a, b, j.axis, j.side)
                     else:
-                        cid, _ = self.pins(ctype, ga, gb, j.axis, gside, skip)
+                        fits, why = self.fitting_pin(ctype, ga, gb, j.axis)
+                        self.sink.what = f"{fits} of {a.key} to {b.key}"
+                        cid, _ = self.pins(fits, ga, gb, j.axis, gside, skip, why)
                 elif kind == "support":
                     cid, _ = self.shelf_pins(ctype, a, b, j.axis, j.side)
                 elif kind == "screwed":
