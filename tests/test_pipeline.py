@@ -916,3 +916,54 @@ def test_a_framed_cabinet_makes_a_kit_of_its_fronts_and_its_plinth(drawer, tmp_p
     side = next(p for p in kit.parts if p.role == "v")
     depth, height = sorted(side.size_mm)[1:]
     assert abs(depth - 400) < 2.5 and abs(height - 1200) < 1, side.size_mm
+
+
+def _with_quad(mesh: trimesh.Trimesh, axis: int, at: float, grow: float) -> trimesh.Trimesh:
+    """mesh and a rectangle square to ``axis`` at ``at``, ``grow`` times its footprint."""
+    lo, hi = mesh.bounds
+    c, half = (lo + hi) / 2, (hi - lo) * grow / 2
+    u, v = [k for k in range(3) if k != axis]
+    corners = []
+    for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+        p = np.zeros(3)
+        p[axis], p[u], p[v] = at, c[u] + su * half[u], c[v] + sv * half[v]
+        corners.append(p)
+    quad = trimesh.Trimesh(np.array(corners), [[0, 2, 1], [0, 3, 2]], process=False)
+    return trimesh.util.concatenate([mesh, quad])
+
+
+def test_a_ground_plane_under_the_model_is_left_out(tmp_path):
+    # a floor quad exported with the table (models from the web often carry one): left
+    # in, the table failed to parse, and a quad four times its footprint stood it on end
+    plain = analyse(EXAMPLES / "table-4legs.obj", AnalysisOptions(units="mm", furniture_type="auto"))
+    table = trimesh.load(EXAMPLES / "table-4legs.obj", force="mesh")
+    for grow in (1.6, 4.0):
+        path = tmp_path / f"ground-{grow}.obj"
+        _with_quad(table, 1, float(table.bounds[0][1]), grow).export(path)
+        a = analyse(path, AnalysisOptions(units="mm", furniture_type="auto"))
+        assert a.parse.ok, a.parse.reason
+        assert a.mesh.dropped_faces == 2 and "ground plane" in a.mesh.notes[0]
+        assert np.allclose(a.placed.extents_mm, plain.placed.extents_mm, atol=1.0)
+        assert a.parse.labels == plain.parse.labels
+
+
+def test_a_flat_top_overhanging_its_legs_is_no_ground_plane():
+    from flatpack.orient import without_ground
+    table = trimesh.load(EXAMPLES / "table-4legs.obj", force="mesh")
+    lo, hi = table.bounds
+    # a single-surface top over the frame, a little larger than the table all round
+    for grow in (1.1, 1.25):
+        m = _with_quad(table, 1, float(hi[1]) + 1.0, grow)
+        mesh = MeshInput(path="x.obj", sha256="", file_format="obj",
+                         vertices=frozen_array(np.asarray(m.vertices)),
+                         faces=frozen_array(np.asarray(m.faces)), units="mm")
+        assert without_ground(mesh) is mesh
+    # a round (here six-sided) one, however large, is no rectangle
+    disc = trimesh.creation.cylinder(radius=float(hi[0] - lo[0]), height=0.01, sections=6)
+    disc.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
+    disc.apply_translation([0, float(lo[1]) - 0.01, 0])
+    m = trimesh.util.concatenate([table, disc])
+    mesh = MeshInput(path="x.obj", sha256="", file_format="obj",
+                     vertices=frozen_array(np.asarray(m.vertices)),
+                     faces=frozen_array(np.asarray(m.faces)), units="mm")
+    assert without_ground(mesh) is mesh

@@ -132,6 +132,15 @@ def load_mesh(path: str | os.PathLike, *, max_faces: int = LIMITS.max_faces) -> 
     )
 
 
+def welded(vertices: np.ndarray) -> np.ndarray:
+    """One index per vertex, shared by the vertices at one point (within a millionth of
+    the model's size): a triangle soup's faces meet at the welded vertices."""
+    big = float(np.ptp(vertices, axis=0).max())
+    key = np.round(np.asarray(vertices) / (1e-6 * big)).astype(np.int64)
+    _, weld = np.unique(key, axis=0, return_inverse=True)
+    return weld.reshape(-1)
+
+
 def consistent_winding(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """``faces`` with each triangle wound as its neighbours are, and each closed piece
     wound outwards; the same array when nothing needs turning round.
@@ -148,10 +157,7 @@ def consistent_winding(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     from scipy.sparse.csgraph import breadth_first_order, connected_components
 
     f = np.asarray(faces)
-    big = float(np.ptp(vertices, axis=0).max())
-    key = np.round(np.asarray(vertices) / (1e-6 * big)).astype(np.int64)
-    _, weld = np.unique(key, axis=0, return_inverse=True)
-    wf = weld.reshape(-1)[f]
+    wf = welded(vertices)[f]
     n = len(f)
     edges = np.concatenate([wf[:, [0, 1]], wf[:, [1, 2]], wf[:, [2, 0]]])
     face_of = np.tile(np.arange(n), 3)

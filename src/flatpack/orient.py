@@ -87,6 +87,93 @@ class OrientOptions:
     up_rank: int = 0  # with up "auto": take the up axis ranked this far below the best
 
 
+# ---------------------------------------------------------------- a ground plane
+
+GROUND_MARGIN = 0.15  # a ground plane reaches this share of the piece's extent past it, all round
+GROUND_FLAT = 0.01  # and is at most this share of its shorter side thick
+GROUND_FACES = 24  # a quad or a slab, drawn once or twice: a few faces
+
+
+def without_ground(mesh: MeshInput) -> MeshInput:
+    """``mesh`` without the ground plane a downloaded model stands on (a floor or shadow
+    quad exported with it), or ``mesh`` itself.
+
+    A ground plane is a piece of its own (sharing no vertex with the rest): a flat
+    rectangle or slab square to one of the file's axes, all its corners at its box's
+    corners, lying wholly beyond the rest at one end of that axis, and reaching
+    ``GROUND_MARGIN`` of the rest's extent past it on all four sides.  Nothing a piece of
+    furniture is made of lies like that: a top overhangs its legs, but not the whole of
+    the rest by so much all round, and a round top is no rectangle.  Left in, the plane is
+    the piece's largest face: it stands the model on its edge and is a part no grammar
+    has (an exit 4 for a table that parses without it)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from .mesh_io import welded
+
+    verts = np.asarray(mesh.vertices, dtype=float)
+    faces = np.asarray(mesh.faces)
+    weld = welded(verts)
+    wf = weld[faces]
+    n = int(weld.max()) + 1
+    edges = np.concatenate([wf[:, [0, 1]], wf[:, [1, 2]]])
+    link = coo_matrix((np.ones(len(edges), dtype=np.int8), (edges[:, 0], edges[:, 1])),
+                      shape=(n, n))
+    count, label = connected_components(link, directed=False)
+    if count < 2:
+        return mesh
+    piece = label[wf[:, 0]]
+    sizes = np.bincount(piece, minlength=count)
+    best = None
+    for c in np.flatnonzero((sizes > 0) & (sizes <= GROUND_FACES)):
+        mine = piece == c
+        pts, rest = verts[np.unique(faces[mine])], verts[np.unique(faces[~mine])]
+        if _is_ground(pts, rest):
+            area = float(np.prod(np.sort(np.ptp(pts, axis=0))[1:]))
+            if best is None or area > best[0]:
+                best = (area, c)
+    if best is None:
+        return mesh
+    keep = piece != best[1]
+    used = np.unique(faces[keep])
+    remap = np.full(len(verts), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    size = np.ptp(verts[np.unique(faces[~keep])], axis=0)
+    note = (f"a ground plane under the model ({int(np.sort(size)[2])} x {int(np.sort(size)[1])} "
+            f"units, {int((~keep).sum())} faces) was left out")
+    log.info(note)
+    groups = mesh.group_ids
+    return MeshInput(
+        path=mesh.path, sha256=mesh.sha256, file_format=mesh.file_format,
+        vertices=frozen_array(verts[used]), faces=frozen_array(remap[faces[keep]]),
+        units=mesh.units, group_ids=None if groups is None else frozen_array(np.asarray(groups)[keep]),
+        group_names=mesh.group_names, dropped_faces=mesh.dropped_faces + int((~keep).sum()),
+        notes=mesh.notes + (note,))
+
+
+def _is_ground(pts: np.ndarray, rest: np.ndarray) -> bool:
+    """Do the vertices ``pts`` of one piece make a ground plane under those of ``rest``?
+    (see ``without_ground``)"""
+    lo, hi = pts.min(0), pts.max(0)
+    rlo, rhi = rest.min(0), rest.max(0)
+    ext, rext = hi - lo, rhi - rlo
+    k = int(np.argmin(ext))
+    u, v = [j for j in range(3) if j != k]
+    if ext[k] > GROUND_FLAT * min(ext[u], ext[v]) or min(rext) <= 0:
+        return False
+    # a rectangle: every corner at the box's corners across the plane
+    tol = 0.005 * max(ext[u], ext[v])
+    for j in (u, v):
+        if not np.all((np.abs(pts[:, j] - lo[j]) <= tol) | (np.abs(pts[:, j] - hi[j]) <= tol)):
+            return False
+    # wholly beyond the rest at one end of k (touching it, or apart)
+    slack = 0.02 * rext[k]
+    if not (hi[k] <= rlo[k] + slack or lo[k] >= rhi[k] - slack):
+        return False
+    return all(lo[j] <= rlo[j] - GROUND_MARGIN * rext[j]
+               and hi[j] >= rhi[j] + GROUND_MARGIN * rext[j] for j in (u, v))
+
+
 # ---------------------------------------------------------------- alignment
 
 def unit_normals(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

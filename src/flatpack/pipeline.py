@@ -78,8 +78,10 @@ def analyse(path: str | os.PathLike, options: AnalysisOptions, timer: Timer | No
     from .mesh_io import load_mesh
 
     timer = timer or Timer()
+    from .orient import without_ground
+
     with timer.stage("load"):
-        mesh = load_mesh(path, max_faces=options.max_faces)
+        mesh = without_ground(load_mesh(path, max_faces=options.max_faces))
     if options.furniture_type != "auto" or not structural:
         return _analyse_as(mesh, options, options.furniture_type, timer, structural)
     from . import catalog
@@ -162,7 +164,7 @@ def source_block(placed: PlacedMesh) -> dict:
     return {
         "path": os.path.basename(m.path),
         "sha256": m.sha256,
-        "faces": int(len(m.faces)),
+        "faces": int(len(m.faces)) + m.dropped_faces,
         "units": placed.units,
         "scale_mm_per_unit": float(placed.scale_mm_per_unit),
         "scale_source": placed.scale_source,
@@ -201,7 +203,8 @@ def inspect_payload(a: Analysis, timer: Timer) -> dict:
         "crossings": [list(c) for c in a.graphs.crossings],
         "primitive_graphs": len(a.graphs.graphs),
         "handle_voxels": a.primitives.handle_voxels,
-        "notes": list(a.placed.notes) + list(g.notes) + list(a.primitives.notes),
+        "notes": (list(a.mesh.notes) + list(a.placed.notes) + list(g.notes)
+                  + list(a.primitives.notes)),
         "timings_s": {k: round(v, 4) for k, v in timer.seconds.items()},
     }
     if a.parse is not None:

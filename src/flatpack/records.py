@@ -48,6 +48,8 @@ class MeshInput:
     units: str  # "mm" | "cm" | "m" | "in" | "none"
     group_ids: np.ndarray | None = None  # (m,) int32: group of each face
     group_names: tuple[str, ...] = ()
+    dropped_faces: int = 0  # faces of the file left out (a ground plane under the piece)
+    notes: tuple[str, ...] = ()  # what was left out, and why
 
     @property
     def extents(self) -> np.ndarray:
