@@ -7,7 +7,8 @@ mesh is saved as an OBJ file (a format without an up convention, so no prior hel
 seven poses: as it stands, stood on file y, on -x, upside down on -z, and turned 10, 30
 and 45 degrees about up; and as it stands in metres, centimetres and inches, with the
 scale left to the tool; and as a triangle soup (no vertex shared, every other face wound
-the wrong way).  Each is parsed with the manifest's type.  Per model it prints
+the wrong way); and standing on a ground plane (a floor quad twice its footprint, as web
+models often carry, saved y-up).  Each is parsed with the manifest's type.  Per model it prints
 one JSON line (parsed, part count, the up axis found or, for a unit, the size found over
 the size as given); then, per pose, how many models parse and how many of them with the
 same part count as the model as given.
@@ -48,7 +49,7 @@ POSES = {
 }
 # the model as given, saved in another unit (the file says none): the scale is inferred
 SCALES = {"metres": 1000.0, "cm": 10.0, "inches": 25.4}
-VARIANTS = [*POSES, "soup", *SCALES]
+VARIANTS = [*POSES, "soup", "ground", *SCALES]
 
 
 def _variant(name: str, v: np.ndarray, f: np.ndarray):
@@ -59,6 +60,14 @@ def _variant(name: str, v: np.ndarray, f: np.ndarray):
         soup = np.arange(3 * len(f)).reshape(-1, 3)
         soup[1::2] = soup[1::2, ::-1]
         return v[f].reshape(-1, 3), soup, "mm"
+    if name == "ground":  # on a floor quad twice its footprint, then y up as OBJ files are
+        lo, hi = v.min(0), v.max(0)
+        c, half = (lo + hi) / 2, hi - lo
+        quad = np.array([[c[0] - half[0], c[1] - half[1], lo[2]], [c[0] + half[0], c[1] - half[1], lo[2]],
+                         [c[0] + half[0], c[1] + half[1], lo[2]], [c[0] - half[0], c[1] + half[1], lo[2]]])
+        vv = np.concatenate([v, quad]) @ POSES["y-up"].T
+        ff = np.concatenate([f, len(v) + np.array([[0, 1, 2], [0, 2, 3]])])
+        return vv, ff, "mm"
     return v / SCALES[name], f, "auto"
 
 
