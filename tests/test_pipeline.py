@@ -967,3 +967,14 @@ def test_a_flat_top_overhanging_its_legs_is_no_ground_plane():
                      vertices=frozen_array(np.asarray(m.vertices)),
                      faces=frozen_array(np.asarray(m.faces)), units="mm")
     assert without_ground(mesh) is mesh
+
+
+def test_a_model_in_one_piece_with_a_stray_vertex_has_no_ground_plane():
+    # a box of 12 faces and an unused vertex: the unused vertex is a "piece" of its own,
+    # and the box the only piece with faces; there is no rest to lie under
+    from flatpack.orient import without_ground
+    box = trimesh.creation.box((800.0, 400.0, 1200.0))
+    v = np.concatenate([box.vertices, [[5000.0, 5000.0, 5000.0]]])
+    mesh = MeshInput(path="x.obj", sha256="", file_format="obj", vertices=frozen_array(v),
+                     faces=frozen_array(np.asarray(box.faces)), units="mm")
+    assert without_ground(mesh) is mesh

@@ -124,8 +124,17 @@ def without_ground(mesh: MeshInput) -> MeshInput:
         return mesh
     piece = label[wf[:, 0]]
     sizes = np.bincount(piece, minlength=count)
+    # each piece's box, to look closer only at the few small flat ones
+    corners = verts[faces].reshape(-1, 3)
+    lo = np.full((count, 3), np.inf)
+    hi = np.full((count, 3), -np.inf)
+    np.minimum.at(lo, np.repeat(piece, 3), corners)
+    np.maximum.at(hi, np.repeat(piece, 3), corners)
+    ext = np.sort(hi - lo, axis=1)
+    flat = (sizes > 0) & (sizes <= GROUND_FACES) & (sizes < len(faces))
+    flat[flat] = ext[flat, 0] <= GROUND_FLAT * ext[flat, 1]
     best = None
-    for c in np.flatnonzero((sizes > 0) & (sizes <= GROUND_FACES)):
+    for c in np.flatnonzero(flat):
         mine = piece == c
         pts, rest = verts[np.unique(faces[mine])], verts[np.unique(faces[~mine])]
         if _is_ground(pts, rest):
