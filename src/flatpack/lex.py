@@ -1022,12 +1022,10 @@ def _clip_area(tris, t, lo, hi, pts, nxt_pts) -> float:  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
-def _plane_hits(c_sorted, order, bmin_s, bmax_s, corners, bmin, bmax, area, i0, i1, face,
-                window, lo, hi, grow, cap):  # pragma: no cover
+def _rows_over(c_sorted, order, bmin_s, bmax_s, i0, i1, face, window, lo, hi,
+               cap):  # pragma: no cover
     """The triangles of sorted rows i0..i1 within ``window`` of ``face`` whose boxes
-    overlap the rectangle [lo, hi], in the mesh's order (at most ``cap``): their
-    indices, their areas clipped to the rectangle, and whether each lies wholly inside
-    the rectangle grown by ``grow``."""
+    overlap the rectangle [lo, hi], in the mesh's order (at most ``cap``)."""
     ids = np.empty(i1 - i0, dtype=np.int64)
     m = 0
     for j in range(i0, i1):
@@ -1035,7 +1033,13 @@ def _plane_hits(c_sorted, order, bmin_s, bmax_s, corners, bmin, bmax, area, i0, 
                 and bmin_s[j, 0] < hi[0] and bmin_s[j, 1] < hi[1]):
             ids[m] = order[j]
             m += 1
-    ids = np.sort(ids[:m])[:cap]
+    return np.sort(ids[:m])[:cap]
+
+
+@njit(cache=True, nogil=True)
+def _plane_hits(ids, corners, bmin, bmax, area, lo, hi, grow):  # pragma: no cover
+    """Of the triangles ``ids`` (see ``_rows_over``): their areas clipped to the
+    rectangle [lo, hi], and whether each lies wholly inside it grown by ``grow``."""
     a = np.empty(len(ids))
     inner = np.empty(len(ids), dtype=np.bool_)
     pts = np.empty((8, 2))
@@ -1049,7 +1053,7 @@ def _plane_hits(c_sorted, order, bmin_s, bmax_s, corners, bmin, bmax, area, i0, 
             a[r] = _clip_area(corners, i, lo, hi, pts, nxt_pts)
         inner[r] = (bmin[i, 0] >= lo[0] - grow and bmin[i, 1] >= lo[1] - grow
                     and bmax[i, 0] <= hi[0] + grow and bmax[i, 1] <= hi[1] + grow)
-    return ids, a, inner
+    return a, inner
 
 
 class _Facing(NamedTuple):
@@ -1087,21 +1091,30 @@ class FacePlanes:
                 self.by[(k, sign)] = _Facing(c, t[:, :, o], bmin, bmax, norm[sel] / 2, order,
                                              c[order], bmin[order], bmax[order])
 
+    def rows_over(self, k, sign, face, window, lo2, hi2, cap: int) -> np.ndarray:
+        """The triangles facing ``sign`` along axis k within ``window`` of the plane
+        ``face`` whose boxes overlap the rectangle lo2..hi2, in the mesh's order (at most
+        ``cap``): found in the sorted plane coordinates."""
+        f = self.by[(k, sign)]
+        i0 = int(np.searchsorted(f.c_sorted, face - window, side="left"))
+        i1 = int(np.searchsorted(f.c_sorted, face + window, side="right"))
+        if i1 <= i0:
+            return np.empty(0, dtype=np.int64)
+        return _rows_over(f.c_sorted, f.order, f.bmin_sorted, f.bmax_sorted, i0, i1,
+                          float(face), float(window), np.asarray(lo2, dtype=np.float64),
+                          np.asarray(hi2, dtype=np.float64), cap)
+
     def area_by_plane(self, k, sign, face, window, lo2, hi2, own: dict | None = None) -> dict:
         """Area of the triangles on each plane near ``face`` clipped to the rectangle
         lo2..hi2; ``own`` (when given) gets, per plane, the area of the triangles lying
         wholly inside the rectangle grown by ``window`` (a part's own face, not one of a
         larger part running on past it)."""
         f = self.by[(k, sign)]
-        # the triangles near the plane, found in the sorted plane coordinates
-        i0 = int(np.searchsorted(f.c_sorted, face - window, side="left"))
-        i1 = int(np.searchsorted(f.c_sorted, face + window, side="right"))
-        if i1 <= i0:
+        lo2, hi2 = np.asarray(lo2, dtype=np.float64), np.asarray(hi2, dtype=np.float64)
+        idx = self.rows_over(k, sign, face, window, lo2, hi2, 2000)
+        if not len(idx):
             return {}
-        idx, a, inner = _plane_hits(f.c_sorted, f.order, f.bmin_sorted, f.bmax_sorted,
-                                    f.corners, f.bmin, f.bmax, f.area, i0, i1, float(face),
-                                    float(window), np.asarray(lo2, dtype=np.float64),
-                                    np.asarray(hi2, dtype=np.float64), float(window), 2000)
+        a, inner = _plane_hits(idx, f.corners, f.bmin, f.bmax, f.area, lo2, hi2, float(window))
         out: dict = {}
         for ci, ai, ii in zip(f.c[idx].tolist(), a.tolist(), inner.tolist()):
             if ai > 0:
@@ -1790,14 +1803,7 @@ def _plane_cover(planes, u: int, plane: float, lo_mm, hi_mm, pitch: float,
     hi2 = np.array([hi_mm[o[0]], hi_mm[o[1]]])
     for sign in (1, -1):
         f = planes.by[(u, sign)]
-        i0 = int(np.searchsorted(f.c_sorted, plane - 0.4 * pitch, side="left"))
-        i1 = int(np.searchsorted(f.c_sorted, plane + 0.4 * pitch, side="right"))
-        if i1 <= i0:
-            continue
-        bx, bn = f.bmax_sorted[i0:i1], f.bmin_sorted[i0:i1]
-        sel = ((np.abs(f.c_sorted[i0:i1] - plane) <= 0.4 * pitch) & (bx[:, 0] > lo2[0])
-               & (bx[:, 1] > lo2[1]) & (bn[:, 0] < hi2[0]) & (bn[:, 1] < hi2[1]))
-        rows = np.sort(f.order[i0:i1][sel])[:4000]
+        rows = planes.rows_over(u, sign, plane, 0.4 * pitch, lo2, hi2, 4000)
         if len(rows):
             _raster_triangles(hit, cx, cy, f.corners, f.bmin, f.bmax, rows)
     if gap:  # a reveal narrower than a voxel (two fronts edge to edge) counts as covered

@@ -137,18 +137,15 @@ def without_ground(mesh: MeshInput) -> MeshInput:
     for c in np.flatnonzero(flat):
         mine = piece == c
         pts, rest = verts[np.unique(faces[mine])], verts[np.unique(faces[~mine])]
-        if _is_ground(pts, rest):
-            area = float(np.prod(np.sort(np.ptp(pts, axis=0))[1:]))
-            if best is None or area > best[0]:
-                best = (area, c)
+        if _is_ground(pts, rest) and (best is None or ext[c, 1] * ext[c, 2] > ext[best, 1] * ext[best, 2]):
+            best = c
     if best is None:
         return mesh
-    keep = piece != best[1]
+    keep = piece != best
     used = np.unique(faces[keep])
     remap = np.full(len(verts), -1, dtype=np.int64)
     remap[used] = np.arange(len(used))
-    size = np.ptp(verts[np.unique(faces[~keep])], axis=0)
-    note = (f"a ground plane under the model ({int(np.sort(size)[2])} x {int(np.sort(size)[1])} "
+    note = (f"a ground plane under the model ({int(ext[best, 2])} x {int(ext[best, 1])} "
             f"units, {int((~keep).sum())} faces) was left out")
     log.info(note)
     groups = mesh.group_ids
