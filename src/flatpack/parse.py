@@ -368,9 +368,13 @@ class Tracer:
         self._symtest: dict = {}
         self._plans: dict = {}
         self.positions: dict = {}  # primitive id -> the rule positions it may fill
+        # (rule id, node name) -> ids of the primitives that may fill it (once ``untakeable``
+        # has looked at the nodes)
+        self.fits: dict | None = None
         self.position_needs: dict = {}
         self.attached: dict = {}  # trim primitive id -> host primitive id
         self.stable_leaf: set = set()
+        self._witness: dict = {}  # leaf-only primitive id -> (rule, a match that took it)
         self.leaf_only: set = set()
         self.relaxed = False  # relations that may still come true count as true
         self.goals = self._leaf_goals()
@@ -649,6 +653,10 @@ class Tracer:
                                      if r in self.rules]
             if not self.positions[x.nid] and x not in out:
                 out.append(x)
+        self.fits = {}
+        for x in nodes.values():
+            for r, name, _sym in self.positions[x.nid]:
+                self.fits.setdefault((r.id, name), set()).add(x.nid)
         self._leaf_only()
         return out
 
@@ -687,7 +695,7 @@ class Tracer:
                 return
             best[0] = max(best[0], i)
             n = order[i]
-            cands = self.candidates(st, sym[n])
+            cands = self.position_candidates(st, rule, n, sym[n])
             if pin is not None and n == pin[0]:
                 cands = [x for x in cands if x.nid == pin[1].nid]
             # restrict to neighbours of an assigned node it must touch
@@ -718,6 +726,20 @@ class Tracer:
         yield from rec(0)
         if pin is None:
             self._near_note(rule, best[0], len(names))
+
+    def position_candidates(self, st: State, rule: Rule, name: str, sym: str) -> list:
+        """The candidates for one node of a rule: for a terminal, only the primitives
+        whose box passes the node's relations about itself alone (``untakeable`` found
+        them), which a match would otherwise test again in every state."""
+        if sym in self.nonterminals or self.fits is None:
+            return self.candidates(st, sym)
+        key = (rule.id, name)
+        got = st.cand.get(key)
+        if got is None:
+            ok = self.fits.get(key, ())
+            got = [x for x in self.candidates(st, sym) if x.nid in ok]
+            st.cand[key] = got
+        return got
 
     def _plan(self, rule: Rule):
         """The order in which a rule's nodes are matched, and where each contact and
@@ -786,17 +808,36 @@ class Tracer:
         d = [min(gen.hi[k], real.hi[k]) - max(gen.lo[k], real.lo[k]) for k in range(3)]
         return all(x > 0 for x in d)
 
+    # relations about one node and the state round it (its neighbours, the nodes above
+    # it), not about the rest of a match: true or false once per state
+    PER_NODE = frozenset(("bridges", "stands_on", "shallower", "under", "has_neighbour",
+                          "no_neighbour", "flanked", "unflanked"))
+
     def relation(self, r, assign, st) -> bool:
         if self.relaxed and r.name not in self.MONOTONE:
             return True
         self._state = st
+        name = r.name
+        simple = GEOMETRIC.get(name)
+        if simple is not None:
+            return simple(self.geo, [assign[n] for n in r.nodes], r.literals)
+        if name in self.PER_NODE:
+            node = assign[r.nodes[0]]
+            if node.generated:  # nid -1: not a key
+                return self._relation(r, assign, st)
+            key = (name, node.nid, r.literals)
+            got = st.near.get(key)
+            if got is None:
+                got = self._relation(r, assign, st)
+                st.near[key] = got
+            return got
+        return self._relation(r, assign, st)
+
+    def _relation(self, r, assign, st) -> bool:
         g = self.geo
         a = [assign[n] for n in r.nodes]
         lit = r.literals
         name = r.name
-        simple = GEOMETRIC.get(name)
-        if simple is not None:
-            return simple(g, a, lit)
         if name in ("nearest", "nearest_not", "nearest_free", "settled"):
             node = a[0]
             if node.generated:
@@ -888,10 +929,6 @@ class Tracer:
             return out >= 0.5 * (node.hi[ax] - node.lo[ax])
         if name in ("flanked", "unflanked"):
             node = a[0]
-            key = (name, node.nid, lit)
-            got = st.near.get(key)
-            if got is not None:
-                return got
             sym_ok = self._sym_test(lit[0])
             others = [n for n in st.nodes.values() if n.nid != node.nid and sym_ok(n)]
             if name == "unflanked":
@@ -902,7 +939,6 @@ class Tracer:
                 sides = {"x": ("left", "right"), "y": ("front", "back"), "z": ("below", "above")}[ax]
                 got = all(any(SIDE_TEST[s](g, node, n) and self._facing(node, n, s) for n in others)
                           for s in sides)
-            st.near[key] = got
             return got
         if name in ("bounded", "has_neighbour", "no_neighbour"):
             node = a[0]
@@ -1130,14 +1166,27 @@ class Tracer:
         self.leaf_only = {pid for pid, pos in self.positions.items()
                           if pos and all(r.id in leaf for r, _, _ in pos)}
 
+    def _still_matches(self, rule: Rule, m: dict, st: State) -> bool:
+        """Does a match found in an earlier state hold in this one: its nodes all still
+        here, its relations true (contacts and kinds cannot change)?"""
+        nodes = st.nodes
+        if any(not x.generated and nodes.get(x.nid) is not x for x in m.values()):
+            return False
+        return all(self.relation(r, m, st) for r in rule.relations)
+
     def leaf_dead(self, st: State):
-        """A primitive that only leaf rules can take, left with no match at all (or None)."""
+        """A primitive that only leaf rules can take, left with no match at all (or None).
+        The match that kept a primitive alive in an earlier state is tried first: while
+        it holds, no search is needed (nodes reduced elsewhere seldom touch it)."""
         for x in st.nodes.values():
             if not x.terminal or x.nid not in self.leaf_only:
                 continue
             ok = False
             self.relaxed = True
             try:
+                seen = self._witness.get(x.nid)
+                if seen is not None and self._still_matches(seen[0], seen[1], st):
+                    continue
                 for r, name, _sym in self.positions[x.nid]:
                     if r.collect:
                         if (r.lhs in self.single_list and self._has_list(st, r.lhs)):
@@ -1146,7 +1195,9 @@ class Tracer:
                             ok = True
                             break
                         continue
-                    if next(iter(self.matches(r, st, pin=(name, x))), None) is not None:
+                    m = next(iter(self.matches(r, st, pin=(name, x))), None)
+                    if m is not None:
+                        self._witness[x.nid] = (r, m)
                         ok = True
                         break
             finally:
