@@ -345,6 +345,27 @@ def test_a_small_piece_inside_another_part_is_that_part():
     assert leg.lo[2] == 33 and foot.hi[2] == 32  # neither grows: the pieces were inside
 
 
+def test_a_rail_end_inside_a_leg_is_the_leg_whatever_role_the_grammar_gave_it():
+    # the end of a rail run through a leg's top, cut off by the side rail crossing it
+    # (psb m894): parsed as an apron of its own, joined to nothing once the aprons are fitted
+    leg = box("p6", "leg", (-329, -334, 0), (-278, -283, 352), primitives=(6,))
+    stub = box("p4", "apron", (-329, -320, 276), (-317, -282, 353), primitives=(4,))
+    rail = box("p10", "apron", (-278, -320, 276), (279, -282, 353), primitives=(10,))
+    diags = []
+    left = shape_curved_trims([leg, stub, rail], _parsed({6: 1.0, 4: 1.0, 10: 1.0}, []),
+                              tol=5.8, diags=diags)
+    assert [d.key for d in left] == ["p6", "p10"]
+    assert [d["code"] for d in diags] == ["I131"] and diags[0]["parts"] == ["p4", "p6"]
+    # inside a box mostly air (a lattice brace's box round the legs), a part stays a part
+    left = shape_curved_trims([leg, stub, rail], _parsed({6: 0.02, 4: 1.0, 10: 1.0}, []),
+                              tol=5.8, diags=[])
+    assert [d.key for d in left] == ["p6", "p4", "p10"]
+    # and so does a part too large to be a piece of the other (a rail as long as the leg)
+    long = box("p4", "stretcher", (-329, -320, 0), (-300, -282, 300), primitives=(4,))
+    left = shape_curved_trims([leg, long], _parsed({6: 1.0, 4: 1.0}, []), tol=5.8, diags=[])
+    assert [d.key for d in left] == ["p6", "p4"]
+
+
 def test_a_leg_ending_inside_the_apron_band_of_a_thin_top_reaches_the_top():
     top = box("p1", "tabletop", (-266, -266, 608), (266, 266, 614))
     apron = box("p2", "apron", (-278, -272, 577), (-264, 272, 611))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -724,6 +725,34 @@ def test_a_primitive_lying_inside_the_others_is_dropped_unless_they_are_mostly_a
     tall = prim(6, "f", (20, 0, 10), (40, 1, 20))
     kept, gone = drop_contained([shelf, side, tall], filled)
     assert gone == 0
+
+
+def test_a_leg_box_gives_back_the_rail_end_it_grew_round():
+    # a leg 10 x 10 voxels, and a rail along y running into its top: the leg's box, grown
+    # from a seed spanning both, is 16 deep with the rail's end in its last 6 layers
+    from flatpack.lex import Integral, peel_borrowed_layers
+    from flatpack.records import Primitive
+    filled = np.zeros((12, 60, 64), dtype=bool)
+    filled[0:10, 0:10, 0:62] = True  # the leg
+    filled[2:10, 10:60, 48:62] = True  # the rail, its end against the leg
+
+    def prim(pid, kind, lo, hi):
+        n = int(filled[tuple(slice(a, b) for a, b in zip(lo, hi))].sum())
+        return Primitive(id=pid, kind=kind, lo=lo, hi=hi, voxels=n,
+                         fill=round(n / np.prod(np.subtract(hi, lo)), 4))
+
+    leg = prim(1, "leg", (0, 0, 0), (10, 16, 62))
+    rail = prim(2, "pole", (2, 6, 48), (10, 60, 62))
+    assert leg.fill < 0.75
+    out = peel_borrowed_layers([leg, rail], filled, Integral(filled))
+    assert (out[0].lo, out[0].hi) == ((0, 0, 0), (10, 10, 62)) and out[0].fill == 1.0
+    assert out[1] is rail  # it fills its box: nothing taken off
+    # without the rail's box round them, those voxels are the leg's own: it keeps them
+    out = peel_borrowed_layers([leg], filled, Integral(filled))
+    assert out[0] is leg
+    # a panel's layers are never taken off, however loose its box
+    slab = replace(leg, kind="v")
+    assert peel_borrowed_layers([slab, rail], filled, Integral(filled))[0] is slab
 
 
 @pytest.mark.parametrize("turned", [False, True])

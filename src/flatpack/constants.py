@@ -66,6 +66,10 @@ class Tolerances:
     blind_hole_wall_mm: float = 2.0
 
 
+# a box mostly air (a sparse block around bent or scattered pieces, a lattice brace round
+# the legs) holds nothing: no piece inside it is its material
+HOLDER_FILL = 0.5
+
 LIMITS = Limits()
 VOXELS = VoxelDefaults()
 LEX = LexDefaults()

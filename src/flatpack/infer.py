@@ -35,7 +35,7 @@ import numpy as np
 from . import catalog
 from .catalog import CATALOG_DIR
 from .config import Config
-from .constants import TOL
+from .constants import HOLDER_FILL, TOL
 from .errors import FabricationError, InputError, ParseError
 from .groups import Groups
 from .parse import THIN_FILL as CURVED_FILL  # a block filling less of its box is curved
@@ -180,6 +180,9 @@ def _box_overlap(a: Draft, b: Draft) -> float:
     return float(np.prod(np.clip(np.minimum(a.hi, b.hi) - np.maximum(a.lo, b.lo), 0, None)))
 
 
+SMALL_INSIDE = 0.1  # a part this share of another's volume or less, mostly inside its box, is its
+
+
 def shape_curved_trims(drafts: list[Draft], analysis, tol: float, diags: list) -> list[Draft]:
     """A trim that is a thinly filled block (a curved piece in its bounding box: the bent
     end of a leg, a quarter of the rim under a round top) is no block a workshop could cut:
@@ -206,15 +209,22 @@ def shape_curved_trims(drafts: list[Draft], analysis, tol: float, diags: list) -
         beside = d.lo[2] >= h.lo[2] - tol and d.hi[2] <= h.hi[2] + tol
         return under or beside
 
+    def solid(e):
+        """e's box is mostly its material (a tapered leg), not mostly air (a lattice
+        brace's box round the legs)"""
+        return bool(e.primitives) and all(prims.by_id(q).fill >= HOLDER_FILL for q in e.primitives)
+
     gone: set = set()
     # a bead or collar the lexer cut out of a part lies mostly inside another part's box:
     # it is that part's material already
     for _, d in sorted(by_prim.items()):
-        if d.name != PARSE_TRIM or d.key in gone:
+        if d.key in gone:
             continue
         vol = float(np.prod(d.size))
         inside = [e for e in drafts if e is not d and e.key not in gone
-                  and _box_overlap(d, e) >= 0.5 * vol > 0]
+                  and _box_overlap(d, e) >= 0.5 * vol > 0
+                  and (d.name == PARSE_TRIM or (vol <= SMALL_INSIDE * float(np.prod(e.size))
+                                                and solid(e)))]
         if inside:
             e = max(inside, key=lambda f: _box_overlap(d, f))
             gone.add(d.key)

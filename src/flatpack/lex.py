@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
-from .constants import LEX
+from .constants import HOLDER_FILL, LEX
 from .contacts import contact_pairs, crossing, split
 from .groups import Groups
 from .records import PANEL_KIND, Primitive, Primitives, VoxelGrid
@@ -307,6 +307,56 @@ def _grow(s, lo, hi, thin_axis, thin_max, layer_fill, max_iter):  # pragma: no c
                 break
 
 
+PEELED_KINDS = ("leg", "pole")  # sticks: a panel's or block's layers are left as they are
+
+
+def peel_borrowed_layers(items: list, filled: np.ndarray, integral: Integral,
+                         layer_fill: float = LEX.layer_fill) -> list:
+    """Take off a loose stick's outer layers that are thinly filled and whose filled voxels
+    all lie in other primitives' boxes.  A seed where a rail runs into a leg's top spans
+    both; grown down the leg (each layer of the leg filling enough of the wide box), the
+    leg's box keeps the rail's width at its top, 40% deeper than the leg (psb m894,
+    m923, m927).  A layer with voxels of its own (a tapered leg's outer layer near its
+    wide end) stays, and so does every layer of a stick that fills its box well.  Each
+    stick sees the others as already peeled."""
+    out = list(items)
+    for i, p in enumerate(out):
+        if p.kind not in PEELED_KINDS or p.fill >= 1.0 - LEX.max_empty:
+            continue
+        lo, hi = np.array(p.lo), np.array(p.hi)
+        changed = True
+        while changed:
+            changed = False
+            for axis in range(3):
+                for side in (0, 1):
+                    if hi[axis] - lo[axis] <= 1:
+                        continue
+                    llo, lhi = lo.copy(), hi.copy()
+                    if side:
+                        llo[axis] = hi[axis] - 1
+                    else:
+                        lhi[axis] = lo[axis] + 1
+                    if integral.count(llo[None], lhi[None])[0] >= layer_fill * np.prod(lhi - llo):
+                        continue
+                    sl = tuple(slice(int(a), int(b)) for a, b in zip(llo, lhi))
+                    own = np.asarray(filled[sl], dtype=bool).copy()
+                    for j, q in enumerate(out):
+                        olo = np.maximum(q.lo, llo) - llo
+                        ohi = np.minimum(q.hi, lhi) - llo
+                        if j != i and np.all(ohi > olo):
+                            own[tuple(slice(int(a), int(b)) for a, b in zip(olo, ohi))] = False
+                    if own.any():
+                        continue
+                    if side:
+                        hi[axis] -= 1
+                    else:
+                        lo[axis] += 1
+                    changed = True
+        if tuple(lo) != tuple(p.lo) or tuple(hi) != tuple(p.hi):
+            out[i] = _reboxed(p, filled, lo, hi, lo_mm=None, hi_mm=None)
+    return out
+
+
 def _box_overlap(alo, ahi, blo, bhi) -> int:
     d = np.minimum(ahi, bhi) - np.maximum(alo, blo)
     return int(np.prod(np.maximum(d, 0)))
@@ -376,6 +426,7 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
     items, props = drop_separate_objects(items, grid)
     items, n_inside = drop_contained(items, filled)
     items = [replace(p, id=i) for i, p in enumerate(items, start=1)]
+    items = peel_borrowed_layers(items, filled, integral, layer_fill)
     if planes is not None:
         items = [refine_box(p, grid, planes) for p in items]
         items, n_framed = join_framed_panels(items, grid)
@@ -541,7 +592,6 @@ def shape_segments(p: Primitive, filled: np.ndarray) -> Primitive:
 
 
 CONTAINED_SHARE = 0.98  # a primitive with this share of its voxels in other boxes adds nothing
-HOLDER_FILL = 0.5  # a box mostly air (a sparse block around bent or scattered pieces) holds nothing
 
 
 def drop_contained(items: list, filled: np.ndarray, share: float = CONTAINED_SHARE):
