@@ -483,7 +483,8 @@ def test_parts_touching_along_an_edge_only_get_no_connector():
 def test_a_joint_too_narrow_for_its_dowel_takes_the_next_smaller_pin():
     # psb m904: the plant stand's legs meet its slats on 8 mm, and an 8 mm dowel needs 9:
     # its holes lay off the slats' faces (W301).  A 6 mm dowel fits; narrower still, a
-    # screw through a thin part; where even that would not reach, the dowel is reported
+    # screw through a thin part, then a panel pin; where even that would not reach, the
+    # dowel is reported
     from flatpack.infer import Joint
     leg = _draft("p1", "leg", (0, 0, 0), (30, 30, 400), 2)
     slat = _draft("p2", "spindle", (22, 0, 400), (52, 30, 800), 2)  # 8 mm over the leg
@@ -496,6 +497,14 @@ def test_a_joint_too_narrow_for_its_dowel_takes_the_next_smaller_pin():
     j = _joined([apron, rail], [Joint("p4", "p3", 1, 1, "size")])
     assert not j.sink.problems, j.sink.problems
     assert [c.type for c in j.connectors] == ["screw-3.5x16"]
+    # a rim 6 mm high and 16 mm thick (psb m926): the screw would not reach through it
+    # into the rail behind; a panel pin, glued, does
+    rim = _draft("p6", "apron", (0, 0, 100), (300, 16, 106), 1)
+    rail = _draft("p7", "apron", (0, 16, 100), (12, 200, 106), 0)
+    j = _joined([rim, rail], [Joint("p7", "p6", 1, 1, "size")])
+    assert not j.sink.problems, j.sink.problems
+    assert [c.type for c in j.connectors] == ["nail-1.6x30"]
+    assert "screw-3.5x16 through 16 mm would not reach" in " ".join(j.connectors[0].evidence)
     block = _draft("p5", "trim", (-25, 0, 370), (0, 5, 395), 0)  # 5 mm on a 30 mm leg
     j = _joined([leg, block], [Joint("p5", "p1", 0, -1, "size")])
     assert [c.type for c in j.connectors] == [] and j.sink.problems
