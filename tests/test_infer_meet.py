@@ -292,6 +292,20 @@ def test_the_rim_pieces_of_a_round_top_are_shaped_into_it():
     assert top.lo[1] == -410  # out to the rim, across its plane only
 
 
+def test_a_thick_top_mostly_air_in_its_box_is_made_solid_and_said_to_be_doubtful():
+    # psb m918: a 49 mm top with 60 mm aprons set in under it, lexed as one 103 mm board
+    # filling 56% of its box; a top as thick and full (a butcher block) is not doubted
+    from flatpack.config import load_config
+    from flatpack.infer import assign_materials
+    for fill, codes in ((0.56, ["W204"]), (0.97, [])):
+        top = box("p1", "tabletop", (-724, -350, 430), (724, 350, 533), fill=fill)
+        diags = []
+        assign_materials([top], load_config(), "table", diags, None)
+        assert top.supply == "solid" and abs(top.thickness_mm - 103) < 1
+        assert [d["code"] for d in diags] == codes
+        assert not codes or "fills 56% of its box" in diags[0]["message"]
+
+
 def test_a_part_that_is_mostly_air_in_its_box_is_bought_not_cut_from_a_block():
     from flatpack.config import load_config
     from flatpack.infer import assign_materials

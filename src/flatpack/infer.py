@@ -35,7 +35,7 @@ import numpy as np
 from . import catalog
 from .catalog import CATALOG_DIR
 from .config import Config
-from .constants import HOLDER_FILL, TOL
+from .constants import HOLDER_FILL, LEX, TOL
 from .errors import FabricationError, InputError, ParseError
 from .groups import Groups
 from .parse import THIN_FILL as CURVED_FILL  # a block filling less of its box is curved
@@ -180,6 +180,7 @@ def _box_overlap(a: Draft, b: Draft) -> float:
     return float(np.prod(np.clip(np.minimum(a.hi, b.hi) - np.maximum(a.lo, b.lo), 0, None)))
 
 
+LOOSE_FILL = 1.0 - LEX.max_empty  # a board filling less of its box is no solid board, as in lex
 SMALL_INSIDE = 0.1  # a part this share of another's volume or less, mostly inside its box, is its
 
 
@@ -463,6 +464,11 @@ def assign_materials(drafts: list[Draft], config: Config, object_type: str, diag
                     d.section_mm = ()
                     d.evidence.append(f"{d.thickness_mm:g} mm solid {solid.name}: {modelled:.0f} mm "
                                       "in the model, thicker than every sheet")
+                    if d.fill < LOOSE_FILL:
+                        _diag(diags, "W204", f"{d.key} ({d.name}) is {modelled:.0f} mm thick in "
+                                             f"the model but fills {d.fill:.0%} of its box: a "
+                                             "lip, a frame or aprons may be drawn into it, or it "
+                                             "is hollow; check its thickness", [d.key])
                     continue
             d.material = mat.name
             d.thickness_mm = mat.thickness_mm
