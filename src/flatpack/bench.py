@@ -4,7 +4,8 @@ On the shared models (../shared/data/meshes/MANIFEST.tsv from the repository
 root, or ``--manifest``) it measures, each in one run:
 
 - stage timings (load, orient, voxelize, lex, contacts, parse) per model and
-  their medians, and the peak memory of each model's analysis: every model runs
+  their medians, against the goals (the lexical analysis' median, the parse's
+  median and its longest), and the peak memory of each model's analysis: every model runs
   in its own process, which reports ``resource.getrusage`` peak RSS (and the RSS
   after imports, so the analysis' own share can be told apart); before its clock
   starts, the process analyses a small box once, which loads numba's compiled
@@ -51,6 +52,8 @@ import numpy as np
 STAGES = ("load", "orient", "voxelize", "lex", "contacts", "parse")
 GOAL_ANALYSIS_S = 1.0  # the paper: "the runtime for each example is at most one second"
 GOAL_LEXICAL_MEDIAN_S = 0.5  # issue 2: load + voxelize + lex + contacts, median per model
+GOAL_PARSE_MEDIAN_S = 0.1  # issue 3: parse time, median per model
+GOAL_PARSE_MAX_S = 5.0  # issue 3: no model's parse takes longer
 GOAL_FIDELITY_S = 1.0
 RESOLUTIONS = (60, 100, 160, 240, 320)
 RESOLUTIONS_QUICK = (60, 120, 240)
@@ -369,6 +372,14 @@ def _vox_subset(models, n: int):
     return sorted(out, key=lambda m: m.index)
 
 
+def _longest_parse(good: list[dict]) -> dict:
+    """The longest parse of the models analysed: its seconds and its model."""
+    worst = max(good, key=lambda r: r["timings_s"]["parse"], default=None)
+    if worst is None:
+        return {"parse_max_s": None, "parse_max_model": ""}
+    return {"parse_max_s": worst["timings_s"]["parse"], "parse_max_model": worst["model"]}
+
+
 def parse_rates(models, results) -> list[dict]:
     rows = []
     for s in dict.fromkeys(m.set for m in models):
@@ -513,6 +524,10 @@ def run(argv=None) -> int:
             "lexical_note": "median of load + orient + voxelize + lex + contacts per model",
             "primitive_coverage_s_max": max((r["primitive_coverage_s"] for r in good),
                                             default=None),
+            "parse_median_at_most_s": GOAL_PARSE_MEDIAN_S,
+            "parse_median_s": medians["parse"],
+            "parse_max_at_most_s": GOAL_PARSE_MAX_S,
+            **_longest_parse(good),
         },
         "seconds": time.perf_counter() - t_start,
     }
@@ -582,6 +597,10 @@ def print_summary(rep: dict, out_dir: Path) -> None:
       f"median analysis RSS {_f(med['analysis_rss_mb'], '{:.0f}')} MB above imports")
     p(f"lexical analysis (load + orient + voxelize + lex + contacts): median "
       f"{_f(g['lexical_median_s'])} s (goal <= {g['lexical_median_at_most_s']:g} s)")
+    if g.get("parse_max_s") is not None:
+        p(f"parse time: median {_f(g['parse_median_s'])} s (goal <= {g['parse_median_at_most_s']:g} s), "
+          f"longest {_f(g['parse_max_s'])} s on {g['parse_max_model']} "
+          f"(goal: none over {g['parse_max_at_most_s']:g} s)")
     p("\nparse rate per set")
     p(_table(["set", "models", "with --type", "with auto", "auto picks type", "prim cov"],
              [[r["set"], r["models"], r["parsed_with_type"], r["parsed_auto"],
