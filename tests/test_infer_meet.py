@@ -378,6 +378,11 @@ def test_a_rail_end_inside_a_leg_is_the_leg_whatever_role_the_grammar_gave_it():
     long = box("p4", "stretcher", (-329, -320, 0), (-300, -282, 300), primitives=(4,))
     left = shape_curved_trims([leg, long], _parsed({6: 1.0, 4: 1.0}, []), tol=5.8, diags=[])
     assert [d.key for d in left] == ["p6", "p4"]
+    # or a rail whose box grew half into the top above it (FREDRIK's rails under its top)
+    top = box("p1", "tabletop", (-686, -349, 664), (686, 349, 686), primitives=(1,))
+    rail = box("p2", "stretcher", (-548, -223, 642), (548, -201, 686), primitives=(2,))
+    left = shape_curved_trims([top, rail], _parsed({1: 1.0, 2: 1.0}, []), tol=7.6, diags=[])
+    assert [d.key for d in left] == ["p1", "p2"]
 
 
 def test_a_leg_ending_inside_the_apron_band_of_a_thin_top_reaches_the_top():

@@ -755,6 +755,42 @@ def test_a_leg_box_gives_back_the_rail_end_it_grew_round():
     assert peel_borrowed_layers([slab, rail], filled, Integral(filled))[0] is slab
 
 
+@pytest.mark.parametrize("inset, kept", [(0, True), (10, False)])
+def test_a_top_keeps_a_lip_round_its_rim_but_not_a_frame_set_in_from_it(inset, kept):
+    # a top 6 voxels thick over 60 x 30, and the corners of a frame 6 voxels deep under it
+    # (the voxels where two of its rails meet classify as the top's, thin across z with long
+    # runs across x and y, and join its seed): at the rim, the top's own lip (a thick edge);
+    # 10 voxels in, the corners of aprons set in under it (psb m918)
+    from flatpack.lex import PANEL_Z, _main_layers
+    top = np.zeros((60, 30, 12), dtype=bool)
+    top[:, :, 6:12] = True
+    for x in (inset, 58 - inset):
+        for y in (inset, 28 - inset):
+            top[x:x + 2, y:y + 2, 0:6] = True
+    coords = np.argwhere(top)
+    piece = np.zeros(len(coords), dtype=np.int64)
+    lo, hi = coords.min(axis=0)[None].copy(), (coords.max(axis=0) + 1)[None].copy()
+    _main_layers(coords, piece, np.array([PANEL_Z]), lo, hi)
+    assert (int(lo[0, 2]), int(hi[0, 2])) == ((0, 12) if kept else (6, 12))
+
+
+def test_a_stick_the_seeds_missed_is_a_pole_when_it_runs_between_two_primitives():
+    # an end rail under a desk top, cut by the long rails crossing it: each piece runs from
+    # one of them to the other; a sliver beside a leg stands on the floor at one end
+    from flatpack.lex import _between_two
+    from flatpack.records import Primitive
+
+    def prim(pid, lo, hi):
+        return Primitive(id=pid, kind="pole", lo=lo, hi=hi, voxels=1, fill=1.0)
+
+    rails = [prim(1, (0, 10, 20), (40, 14, 24)), prim(2, (0, 50, 20), (40, 54, 24))]
+    assert _between_two((5, 14, 20), (9, 50, 24), rails)  # 36 long between them
+    assert not _between_two((5, 14, 20), (9, 30, 24), rails)  # meets one only
+    assert not _between_two((5, 14, 20), (15, 26, 24), rails)  # no stick: a block
+    leg = prim(3, (20, 20, 0), (26, 26, 80))
+    assert not _between_two((26, 20, 0), (28, 26, 80), [leg])  # beside it, on the floor
+
+
 @pytest.mark.parametrize("turned", [False, True])
 def test_a_closed_wardrobe_faces_the_way_its_handles_stand_out(turned):
     # doors as covered as the back: the handles standing proud of the doors tell the front

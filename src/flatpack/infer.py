@@ -182,6 +182,8 @@ def _box_overlap(a: Draft, b: Draft) -> float:
 
 LOOSE_FILL = 1.0 - LEX.max_empty  # a board filling less of its box is no solid board, as in lex
 SMALL_INSIDE = 0.1  # a part this share of another's volume or less, mostly inside its box, is its
+WHOLLY = 0.9  # ... lying this share inside the box (a trim: half); a rail whose box grew half
+# into the top above it (FREDRIK's) is still a rail
 
 
 def shape_curved_trims(drafts: list[Draft], analysis, tol: float, diags: list) -> list[Draft]:
@@ -223,7 +225,7 @@ def shape_curved_trims(drafts: list[Draft], analysis, tol: float, diags: list) -
             continue
         vol = float(np.prod(d.size))
         inside = [e for e in drafts if e is not d and e.key not in gone
-                  and _box_overlap(d, e) >= 0.5 * vol > 0
+                  and _box_overlap(d, e) >= (0.5 if d.name == PARSE_TRIM else WHOLLY) * vol > 0
                   and (d.name == PARSE_TRIM or (vol <= SMALL_INSIDE * float(np.prod(e.size))
                                                 and solid(e)))]
         if inside:

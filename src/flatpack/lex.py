@@ -207,10 +207,34 @@ def _main_layers(coords: np.ndarray, piece: np.ndarray, value: np.ndarray, lo: n
         ids = kp[starts]
         body_lo = np.minimum.reduceat(kl, starts)
         body_hi = np.maximum.reduceat(kl, starts) + 1
-        # a reach no longer than the body is its own edge (the lip of a thick top)
+        # a reach no longer than the body is its own edge (the lip of a thick top)...
         far = (hi[ids, k] - lo[ids, k]) - (body_hi - body_lo) > (body_hi - body_lo)
+        # ... when it runs round the panel's rim: a frame set in from the rim (aprons 90
+        # mm in from a table top's edge, met by the top's voxels above their corners) is
+        # parts of its own
+        for j in np.flatnonzero(~far & panel[ids] & (hi[ids, k] - lo[ids, k] > body_hi - body_lo)):
+            far[j] = not _reach_on_rim(coords[piece == ids[j]], k, body_lo[j], body_hi[j],
+                                       lo[ids[j]], hi[ids[j]])
         lo[ids[far], k] = body_lo[far]
         hi[ids[far], k] = body_hi[far]
+
+
+RIM_SHARE = 0.5  # a panel's reach past its body is its own edge when this share runs round its rim
+
+
+def _reach_on_rim(coords: np.ndarray, k: int, body_lo: int, body_hi: int, lo, hi) -> bool:
+    """Do a panel piece's voxels beyond its body layers (along its thin axis k) lie
+    mostly round the rim of its box across its plane (within the body's thickness of
+    the edge, at least 2 voxels)?"""
+    out = coords[(coords[:, k] < body_lo) | (coords[:, k] >= body_hi)]
+    if not len(out):
+        return True
+    margin = max(2, int(body_hi - body_lo))
+    rim = np.zeros(len(out), dtype=bool)
+    for a in range(3):
+        if a != k:
+            rim |= (out[:, a] < lo[a] + margin) | (out[:, a] >= hi[a] - margin)
+    return bool(rim.mean() >= RIM_SHARE)
 
 
 LOOSE_SHARE = 0.95  # a box holding another with this share of its voxels is a loose fit of it
@@ -2129,8 +2153,26 @@ def _leftovers(filled: np.ndarray, items: list):
         else:
             noise += size
     for lo, hi, size in blocks:
-        items.append(_make_block(len(items) + 1, lo, hi, size, filled))
+        items.append(_make_block(len(items) + 1, lo, hi, size, filled,
+                                 rail=_between_two(lo, hi, items)))
     return items, handles, absorbed, noise
+
+
+def _between_two(lo, hi, items: list) -> bool:
+    """Is the box a stick (three times as long as it is wide) whose two ends each meet a
+    primitive?  A rail the seeds missed, cut in pieces by the rails crossing it (the end
+    rails under FREDRIK's top, psb m918's side aprons), not a sliver beside a leg standing
+    on the floor."""
+    dims = np.subtract(hi, lo)
+    a = int(np.argmax(dims))
+    if dims[a] < 3 * np.sort(dims)[1]:
+        return False
+    for end in (lo[a] - 1, hi[a]):
+        slo, shi = np.array(lo), np.array(hi)
+        slo[a], shi[a] = end, end + 1
+        if not any(np.all(slo < np.array(p.hi)) and np.all(shi > np.array(p.lo)) for p in items):
+            return False
+    return True
 
 
 def gather_bar_handles(items: list, handles: list) -> tuple[list, list]:
@@ -2170,11 +2212,14 @@ def gather_bar_handles(items: list, handles: list) -> tuple[list, list]:
     return [p for p in items if p.id not in taken], out
 
 
-def _make_block(pid, lo, hi, size, filled) -> Primitive:
-    """A compact body the seeds missed: a block, or a wheel when it is round and low."""
+def _make_block(pid, lo, hi, size, filled, rail: bool = False) -> Primitive:
+    """A compact body the seeds missed: a block, or a wheel when it is round and low; a
+    ``rail`` (a stick between two primitives) is a pole."""
     sl = tuple(slice(int(a), int(b)) for a, b in zip(lo, hi))
     dims = np.subtract(hi, lo)
     kind, shape, axis = "block", "box", int(np.argmin(dims))
+    if rail:
+        kind, axis = "pole", int(np.argmax(dims))
     for ax in (0, 1):  # a wheel turns about a horizontal axle
         other = [k for k in range(3) if k != ax]
         if abs(int(dims[other[0]]) - int(dims[other[1]])) <= 2 and _is_round(filled[sl], ax):
