@@ -73,4 +73,7 @@ HOLDER_FILL = 0.5
 LIMITS = Limits()
 VOXELS = VoxelDefaults()
 LEX = LexDefaults()
+# a box its piece fills less than this is loose: a stick grown round what it borrowed, a
+# board with a frame drawn into it (no box grows past this share empty)
+LOOSE_FILL = 1.0 - LEX.max_empty
 TOL = Tolerances()

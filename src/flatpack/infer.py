@@ -35,7 +35,7 @@ import numpy as np
 from . import catalog
 from .catalog import CATALOG_DIR
 from .config import Config
-from .constants import HOLDER_FILL, LEX, TOL
+from .constants import HOLDER_FILL, LOOSE_FILL, TOL
 from .errors import FabricationError, InputError, ParseError
 from .groups import Groups
 from .parse import THIN_FILL as CURVED_FILL  # a block filling less of its box is curved
@@ -180,7 +180,6 @@ def _box_overlap(a: Draft, b: Draft) -> float:
     return float(np.prod(np.clip(np.minimum(a.hi, b.hi) - np.maximum(a.lo, b.lo), 0, None)))
 
 
-LOOSE_FILL = 1.0 - LEX.max_empty  # a board filling less of its box is no solid board, as in lex
 SMALL_INSIDE = 0.1  # a part this share of another's volume or less, mostly inside its box, is its
 WHOLLY = 0.9  # ... lying this share inside the box (a trim: half); a rail whose box grew half
 # into the top above it (FREDRIK's) is still a rail

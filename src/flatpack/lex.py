@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 from scipy import ndimage
 
-from .constants import HOLDER_FILL, LEX
+from .constants import HOLDER_FILL, LEX, LOOSE_FILL
 from .contacts import contact_pairs, crossing, split
 from .groups import Groups
 from .records import PANEL_KIND, Primitive, Primitives, VoxelGrid
@@ -345,7 +345,7 @@ def peel_borrowed_layers(items: list, filled: np.ndarray, integral: Integral,
     stick sees the others as already peeled."""
     out = list(items)
     for i, p in enumerate(out):
-        if p.kind not in PEELED_KINDS or p.fill >= 1.0 - LEX.max_empty:
+        if p.kind not in PEELED_KINDS or p.fill >= LOOSE_FILL:
             continue
         lo, hi = np.array(p.lo), np.array(p.hi)
         changed = True
@@ -363,13 +363,8 @@ def peel_borrowed_layers(items: list, filled: np.ndarray, integral: Integral,
                     if integral.count(llo[None], lhi[None])[0] >= layer_fill * np.prod(lhi - llo):
                         continue
                     sl = tuple(slice(int(a), int(b)) for a, b in zip(llo, lhi))
-                    own = np.asarray(filled[sl], dtype=bool).copy()
-                    for j, q in enumerate(out):
-                        olo = np.maximum(q.lo, llo) - llo
-                        ohi = np.minimum(q.hi, lhi) - llo
-                        if j != i and np.all(ohi > olo):
-                            own[tuple(slice(int(a), int(b)) for a, b in zip(olo, ohi))] = False
-                    if own.any():
+                    others = [(q.lo, q.hi) for j, q in enumerate(out) if j != i]
+                    if (np.asarray(filled[sl], dtype=bool) & ~_covered_by(llo, lhi, others)).any():
                         continue
                     if side:
                         hi[axis] -= 1
@@ -378,6 +373,19 @@ def peel_borrowed_layers(items: list, filled: np.ndarray, integral: Integral,
                     changed = True
         if tuple(lo) != tuple(p.lo) or tuple(hi) != tuple(p.hi):
             out[i] = _reboxed(p, filled, lo, hi, lo_mm=None, hi_mm=None)
+    return out
+
+
+def _covered_by(lo, hi, boxes) -> np.ndarray:
+    """A mask over the box lo..hi (voxels) of the cells lying in any of ``boxes``
+    ((lo, hi) pairs)."""
+    lo, hi = np.asarray(lo), np.asarray(hi)
+    out = np.zeros(tuple(int(v) for v in hi - lo), dtype=bool)
+    for blo, bhi in boxes:
+        a = np.maximum(blo, lo) - lo
+        b = np.minimum(bhi, hi) - lo
+        if np.all(b > a):
+            out[tuple(slice(int(x), int(y)) for x, y in zip(a, b))] = True
     return out
 
 
@@ -639,14 +647,9 @@ def drop_contained(items: list, filled: np.ndarray, share: float = CONTAINED_SHA
         n = int(mine.sum())
         if not n:
             continue
-        held = np.zeros_like(mine)
-        for q in kept:
-            if q is p or q.shape in ("disc", "cylinder") or q.fill < HOLDER_FILL:
-                continue
-            lo = np.maximum(q.lo, p.lo) - np.asarray(p.lo)
-            hi = np.minimum(q.hi, p.hi) - np.asarray(p.lo)
-            if np.all(hi > lo):
-                held[tuple(slice(a, b) for a, b in zip(lo, hi))] = True
+        held = _covered_by(p.lo, p.hi, [(q.lo, q.hi) for q in kept if q is not p
+                                        and q.shape not in ("disc", "cylinder")
+                                        and q.fill >= HOLDER_FILL])
         if int((mine & held).sum()) >= share * n:
             kept.remove(p)
     return kept, len(items) - len(kept)
@@ -2170,7 +2173,7 @@ def _between_two(lo, hi, items: list) -> bool:
     for end in (lo[a] - 1, hi[a]):
         slo, shi = np.array(lo), np.array(hi)
         slo[a], shi[a] = end, end + 1
-        if not any(np.all(slo < np.array(p.hi)) and np.all(shi > np.array(p.lo)) for p in items):
+        if not any(_box_overlap(slo, shi, np.array(p.lo), np.array(p.hi)) for p in items):
             return False
     return True
 
