@@ -755,6 +755,54 @@ def test_a_leg_box_gives_back_the_rail_end_it_grew_round():
     assert peel_borrowed_layers([slab, rail], filled, Integral(filled))[0] is slab
 
 
+def _vox_prim(filled, pid, kind, lo, hi):
+    from flatpack.records import Primitive
+    n = int(filled[tuple(slice(a, b) for a, b in zip(lo, hi))].sum())
+    return Primitive(id=pid, kind=kind, lo=lo, hi=hi, voxels=n,
+                     fill=round(n / np.prod(np.subtract(hi, lo)), 4))
+
+
+@pytest.mark.parametrize("thick", [4, 1])
+def test_an_apron_gives_the_top_back_the_layers_it_grew_into(thick):
+    # an apron 6 voxels tall under a top; its box grew up through the top.  The top's
+    # lowest layer holds the apron's end and the top's underside, the face the box is
+    # refined onto: it stays the apron's, and a top drawn as one sheet keeps nothing
+    from flatpack.lex import Integral, peel_borrowed_layers
+    filled = np.zeros((40, 20, 30), dtype=bool)
+    filled[:, :, 24:24 + thick] = True
+    filled[:, 0:2, 18:24] = True
+    top = _vox_prim(filled, 1, "h", (0, 0, 24), (40, 20, 24 + thick))
+    apron = _vox_prim(filled, 2, "pole", (0, 0, 18), (40, 2, 24 + thick))
+    out = peel_borrowed_layers([top, apron], filled, Integral(filled))
+    assert out[0] is top
+    assert out[1].hi == (40, 2, 25)
+
+
+@pytest.mark.parametrize("side_rail", [True, False])
+def test_a_front_rail_gives_up_the_corner_a_side_rail_runs_into(side_rail):
+    # a leg in the corner, a front rail along x and a side rail along y butting into the
+    # rail's back face; the front rail's box grew 4 voxels deep round the leg's top and
+    # the side rail's end.  In line with the side rail, its end is the side rail's.  The
+    # leg shares a layer of voxels with the rail, as parts touching face to face do
+    from flatpack.lex import Integral, peel_borrowed_layers
+    filled = np.zeros((30, 30, 40), dtype=bool)
+    filled[2:6, 1:5, :] = True  # the leg
+    filled[:, 0:2, 32:40] = True  # the front rail
+    filled[0:2, 2:30, 32:40] = side_rail  # the side rail, or its end left alone
+    if not side_rail:
+        filled[0:2, 2:6, 32:40] = True
+    leg = _vox_prim(filled, 1, "leg", (2, 1, 0), (6, 5, 40))
+    front = _vox_prim(filled, 2, "pole", (0, 0, 32), (30, 6, 40))
+    items = [leg, front]
+    if side_rail:
+        items.append(_vox_prim(filled, 3, "pole", (0, 5, 32), (2, 30, 40)))
+    assert front.fill < 0.75
+    out = peel_borrowed_layers(items, filled, Integral(filled))
+    # without the side rail, the corner's voxels are the front rail's own: it keeps them
+    assert out[1].hi == ((30, 2, 40) if side_rail else front.hi)
+    assert out[0] is leg
+
+
 @pytest.mark.parametrize("inset, kept", [(0, True), (10, False)])
 def test_a_top_keeps_a_lip_round_its_rim_but_not_a_frame_set_in_from_it(inset, kept):
     # a top 6 voxels thick over 60 x 30, and the corners of a frame 6 voxels deep under it

@@ -28,35 +28,34 @@ def _boxes(items):
 
 
 def contact_pairs(prims: Primitives, items=None, gap: int = TOL.contact_gap_vox):
-    """Sorted id pairs of primitives in contact.
-
-    The meeting region R is the intersection of the two boxes, each widened by
-    ``gap``; the primitives touch when both hold filled voxels inside R (so that
-    a third primitive's voxels between them do not count).
-    """
+    """Sorted id pairs of primitives in contact (``touching``)."""
     items = list(prims.items if items is None else items)
     if len(items) < 2:
         return []
     filled = np.asarray(prims.grid.filled)
-    shape = np.array(filled.shape)
     lo, hi = _boxes(items)
     pairs = []
     for i, j in itertools.combinations(range(len(items)), 2):
-        rlo = np.maximum(np.maximum(lo[i], lo[j]) - gap, 0)
-        rhi = np.minimum(np.minimum(hi[i], hi[j]) + gap, shape)
-        if np.any(rhi <= rlo):
-            continue
-        ok = True
-        for k in (i, j):
-            a = np.maximum(rlo, lo[k])
-            b = np.minimum(rhi, hi[k])
-            if np.any(b <= a) or not filled[tuple(slice(int(x), int(y)) for x, y in zip(a, b))].any():
-                ok = False
-                break
-        if ok:
+        if touching(filled, lo[i], hi[i], lo[j], hi[j], gap):
             pa, pb = items[i].id, items[j].id
             pairs.append((min(pa, pb), max(pa, pb)))
     return sorted(pairs)
+
+
+def touching(filled: np.ndarray, alo, ahi, blo, bhi, gap: int = TOL.contact_gap_vox) -> bool:
+    """Are the voxel boxes a and b in contact?  The meeting region R is the intersection
+    of the two boxes, each widened by ``gap``; they touch when both hold filled voxels
+    inside R (so that a third primitive's voxels between them do not count)."""
+    rlo = np.maximum(np.maximum(alo, blo) - gap, 0)
+    rhi = np.minimum(np.minimum(ahi, bhi) + gap, filled.shape)
+    if np.any(rhi <= rlo):
+        return False
+    for lo, hi in ((alo, ahi), (blo, bhi)):
+        a = np.maximum(rlo, lo)
+        b = np.minimum(rhi, hi)
+        if np.any(b <= a) or not filled[tuple(slice(int(x), int(y)) for x, y in zip(a, b))].any():
+            return False
+    return True
 
 
 def crossing(a: Primitive, b: Primitive) -> tuple[int, int] | None:

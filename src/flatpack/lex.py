@@ -27,14 +27,15 @@ from __future__ import annotations
 import itertools
 import logging
 from dataclasses import replace
+from functools import partial
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 from scipy import ndimage
 
-from .constants import HOLDER_FILL, LEX, LOOSE_FILL
-from .contacts import contact_pairs, crossing, split
+from .constants import HOLDER_FILL, LEX, LOOSE_FILL, TOL
+from .contacts import contact_pairs, crossing, split, touching
 from .groups import Groups
 from .records import PANEL_KIND, Primitive, Primitives, VoxelGrid
 
@@ -336,44 +337,135 @@ PEELED_KINDS = ("leg", "pole")  # sticks: a panel's or block's layers are left a
 
 def peel_borrowed_layers(items: list, filled: np.ndarray, integral: Integral,
                          layer_fill: float = LEX.layer_fill) -> list:
-    """Take off a loose stick's outer layers that are thinly filled and whose filled voxels
-    all lie in other primitives' boxes.  A seed where a rail runs into a leg's top spans
-    both; grown down the leg (each layer of the leg filling enough of the wide box), the
-    leg's box keeps the rail's width at its top, 40% deeper than the leg (psb m894,
-    m923, m927).  A layer with voxels of its own (a tapered leg's outer layer near its
-    wide end) stays, and so does every layer of a stick that fills its box well.  Each
-    stick sees the others as already peeled."""
+    """Take off a stick's outer layers that are another part's material, in two passes.
+
+    1. A layer lying wholly inside a well-filled board (a panel filling at least
+       LOOSE_FILL of its box), short of the board's outer layer, is the board's, however
+       full: an apron's seed at a leg's top
+       grows up through the tabletop above it (psb m918's aprons, 97 mm tall for 54).
+    2. A loose stick (under LOOSE_FILL) loses the thinly filled layers along its length
+       whose filled voxels all lie in other primitives' boxes (but a block's under
+       HOLDER_FILL full: a lattice's sparse box holds nothing), but for a few at the face
+       of a box it still touches without them (under LEX.seed_layer_share of the layer, as
+       a seed's corner voxels).  A seed where a rail
+       runs into a leg's top spans both; grown down the leg (each layer of the leg filling
+       enough of the wide box), the leg's box keeps the rail's width at its top, 40% deeper
+       than the leg (psb m894, m923, m927; m918's aprons once out of the top).  A layer with
+       voxels of its own (a tapered leg's outer layer near its wide end) stays, and so do a
+       stick's ends: two rails meeting at a corner both hold it, and neither may give it
+       up (psb m892's frame).  Each stick sees the others as already peeled.
+    """
     out = list(items)
-    for i, p in enumerate(out):
-        if p.kind not in PEELED_KINDS or p.fill >= LOOSE_FILL:
-            continue
-        lo, hi = np.array(p.lo), np.array(p.hi)
-        changed = True
-        while changed:
-            changed = False
-            for axis in range(3):
-                for side in (0, 1):
-                    if hi[axis] - lo[axis] <= 1:
-                        continue
-                    llo, lhi = lo.copy(), hi.copy()
-                    if side:
-                        llo[axis] = hi[axis] - 1
-                    else:
-                        lhi[axis] = lo[axis] + 1
-                    if integral.count(llo[None], lhi[None])[0] >= layer_fill * np.prod(lhi - llo):
-                        continue
-                    sl = tuple(slice(int(a), int(b)) for a, b in zip(llo, lhi))
-                    others = [(q.lo, q.hi) for j, q in enumerate(out) if j != i]
-                    if (np.asarray(filled[sl], dtype=bool) & ~_covered_by(llo, lhi, others)).any():
-                        continue
-                    if side:
-                        hi[axis] -= 1
-                    else:
-                        lo[axis] += 1
-                    changed = True
-        if tuple(lo) != tuple(p.lo) or tuple(hi) != tuple(p.hi):
-            out[i] = _reboxed(p, filled, lo, hi, lo_mm=None, hi_mm=None)
+    boards = [(np.array(q.lo), np.array(q.hi)) for q in out
+              if q.kind in PANEL_KIND.values() and q.fill >= LOOSE_FILL]
+
+    def in_board(i, axis, llo, lhi, nlo, nhi):
+        # the board's outer layer on the stick's side is as much the stick's: a leg's top
+        # layer holds the leg's end and the bottom's underside, the face the box is
+        # refined onto
+        step = np.eye(3, dtype=int)[axis]
+        blo_in, bhi_in = (step, 0) if llo[axis] == nhi[axis] else (0, step)
+        return any(np.all(blo + blo_in <= llo) and np.all(lhi <= bhi - bhi_in)
+                   for blo, bhi in boards)
+
+    def borrowed(i, axis, llo, lhi, nlo, nhi):
+        if integral.count(llo[None], lhi[None])[0] >= layer_fill * np.prod(lhi - llo):
+            return False
+        sl = tuple(slice(int(a), int(b)) for a, b in zip(llo, lhi))
+        others = [_in_line(q, out[i]) for j, q in enumerate(out)
+                  if j != i and (q.kind != "block" or q.fill >= HOLDER_FILL)]
+        own = np.asarray(filled[sl], dtype=bool) & ~_covered_by(llo, lhi, others)
+        if not own.any():
+            return True
+        # a few voxels at the face of a box the stick still touches (a leg's top flaring
+        # under the top) are that box's; a few that alone meet a box are a contact
+        near = _covered_by(llo, lhi, [(lo - TOL.contact_gap_vox, hi + TOL.contact_gap_vox)
+                                      for lo, hi in others
+                                      if touching(filled, nlo, nhi, lo, hi)])
+        return (own.sum() < LEX.seed_layer_share * np.prod(lhi - llo)
+                and not (own & ~near).any())
+
+    def joined(i, lo, hi, nlo, nhi, strict):
+        """Does every box meeting lo..hi still meet nlo..nhi, or meet another box that does?
+        A layer holding a leg's one meeting with the frame above it is not given up (psb
+        m892: wire legs end at the frame's inner edge).  ``strict``: a support standing
+        under the box or running up into it must also stay overlapped along as many
+        axes, as a leg's top set into a rail's underside is not left standing beside it
+        (m924, m926)."""
+        boxes = [(q.lo, q.hi) for j, q in enumerate(out) if j != i]
+        after = [b for b in boxes if _meet(nlo, nhi, *b)]
+        for b in boxes:
+            if not _meet(lo, hi, *b):
+                continue
+            if _meet(nlo, nhi, *b):
+                if (strict and b[0][2] < lo[2] <= b[1][2]
+                        and _overlap_axes(nlo, nhi, *b) < _overlap_axes(lo, hi, *b)):
+                    return False
+            elif not any(_meet(*b, *c) for c in after):
+                return False
+        return True
+
+    for peel, loose_only in ((in_board, False), (borrowed, True)):
+        for i, p in enumerate(out):
+            if p.kind not in PEELED_KINDS or (loose_only and p.fill >= LOOSE_FILL):
+                continue
+            length = int(np.argmax(np.subtract(p.hi, p.lo)))
+            axes = [k for k in range(3) if not loose_only or k != length]
+            lo, hi = _peeled(i, np.array(p.lo), np.array(p.hi), peel,
+                             partial(joined, strict=loose_only), axes)
+            if tuple(lo) != tuple(p.lo) or tuple(hi) != tuple(p.hi):
+                out[i] = _reboxed(p, filled, lo, hi, lo_mm=None, hi_mm=None)
     return out
+
+
+def _meet(alo, ahi, blo, bhi) -> bool:
+    """Do the voxel boxes a and b overlap or share a face, edge or corner?"""
+    return bool(np.all(np.asarray(alo) <= bhi) and np.all(np.asarray(blo) <= ahi))
+
+
+def _overlap_axes(alo, ahi, blo, bhi) -> int:
+    """Along how many axes the voxel boxes a and b overlap."""
+    return int(np.sum(np.minimum(ahi, bhi) - np.maximum(alo, blo) > 0))
+
+
+def _in_line(q: Primitive, p: Primitive) -> tuple:
+    """q's box, and for a stick touching p, on along its length through p's box: where a
+    side rail butts into a front rail that runs on past it to the corner (psb m918), the
+    corner's voxels are in line with both."""
+    lo, hi = np.array(q.lo), np.array(q.hi)
+    if q.kind not in PEELED_KINDS or np.any(lo > np.array(p.hi) + 1) or np.any(
+            np.array(p.lo) > hi + 1):
+        return lo, hi
+    a = int(np.argmax(hi - lo))
+    lo[a], hi[a] = min(lo[a], p.lo[a]), max(hi[a], p.hi[a])
+    return lo, hi
+
+
+def _peeled(i, lo, hi, peel, joined, axes) -> tuple[np.ndarray, np.ndarray]:
+    """The box lo..hi without the outer layers across ``axes`` that ``peel(i, axis,
+    layer_lo, layer_hi, new_lo, new_hi)`` takes and whose loss leaves the primitive ``joined(i, lo,
+    hi, new_lo, new_hi)``, as long as any is taken (never thinner than one layer)."""
+    changed = True
+    while changed:
+        changed = False
+        for axis in axes:
+            for side in (0, 1):
+                if hi[axis] - lo[axis] <= 1:
+                    continue
+                llo, lhi = lo.copy(), hi.copy()
+                if side:
+                    llo[axis] = hi[axis] - 1
+                else:
+                    lhi[axis] = lo[axis] + 1
+                nlo, nhi = lo.copy(), hi.copy()
+                if side:
+                    nhi[axis] -= 1
+                else:
+                    nlo[axis] += 1
+                if peel(i, axis, llo, lhi, nlo, nhi) and joined(i, lo, hi, nlo, nhi):
+                    lo, hi = nlo, nhi
+                    changed = True
+    return lo, hi
 
 
 def _covered_by(lo, hi, boxes) -> np.ndarray:
