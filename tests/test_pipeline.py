@@ -192,6 +192,37 @@ def test_a_panel_seed_does_not_reach_down_a_plinth_through_corner_voxels():
     assert bottom and bottom[0][0][2] == 1 and bottom[0][1][2] == 5
 
 
+def test_legs_and_aprons_drawn_through_the_top_and_each_other_come_apart():
+    # a download's table of overlapping boxes: legs 60 x 60 run up through the 30 mm top,
+    # aprons 20 x 100 run into the legs' middles and 10 mm up into the top.  Each leg
+    # comes out 60 x 60 under the top, each apron ends under it
+    from flatpack.lex import lex
+    W, D, H, T, L = 1400.0, 800.0, 760.0, 30.0, 60.0
+    parts = [((-W / 2, -D / 2, H - T), (W / 2, D / 2, H))]
+    for x in (-W / 2 + 50, W / 2 - 50 - L):
+        for y in (-D / 2 + 50, D / 2 - 50 - L):
+            parts.append(((x, y, 0), (x + L, y + L, H)))
+    x0, x1, y0, y1 = -W / 2 + 50, W / 2 - 50, -D / 2 + 50, D / 2 - 50
+    z0, z1 = H - T - 100, H - T + 10
+    parts += [((x0 + L / 2, y0, z0), (x1 - L / 2, y0 + 20, z1)),
+              ((x0 + L / 2, y1 - 20, z0), (x1 - L / 2, y1, z1)),
+              ((x0, y0 + L / 2, z0), (x0 + 20, y1 - L / 2, z1)),
+              ((x1 - 20, y0 + L / 2, z0), (x1, y1 - L / 2, z1))]
+    mesh = trimesh.util.concatenate([trimesh.creation.box(
+        bounds=np.array([lo, hi], float)) for lo, hi in parts])
+    placed = _placed(mesh)
+    prims = lex(voxelize(placed), mesh=placed)
+    size = {p.id: np.subtract(p.hi_mm, p.lo_mm) for p in prims.items}
+    legs = [p for p in prims.items if p.kind == "leg"]
+    assert len(legs) == 4
+    for p in legs:
+        assert np.allclose(size[p.id][:2], L, atol=2), size[p.id]
+        assert abs(p.hi_mm[2] - (H - T)) < 3, p.hi_mm
+    aprons = [p for p in prims.items if p.kind in ("f", "v", "pole")]
+    assert len(aprons) == 4
+    assert all(p.hi_mm[2] < H - T + 3 for p in aprons), [p.hi_mm for p in aprons]
+
+
 def test_a_leg_does_not_run_on_up_the_side_through_the_bottom_it_carries():
     from flatpack.lex import lex
     # a cabinet on four legs whose back legs sit right under the sides' back edges and the

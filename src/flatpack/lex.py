@@ -340,20 +340,23 @@ def peel_borrowed_layers(items: list, filled: np.ndarray, integral: Integral,
     """Take off a stick's outer layers that are another part's material, in two passes.
 
     1. A layer lying wholly inside a well-filled board (a panel filling at least
-       LOOSE_FILL of its box), short of the board's outer layer, is the board's, however
-       full: an apron's seed at a leg's top
-       grows up through the tabletop above it (psb m918's aprons, 97 mm tall for 54).
-    2. A loose stick (under LOOSE_FILL) loses the thinly filled layers along its length
-       whose filled voxels all lie in other primitives' boxes (but a block's under
-       HOLDER_FILL full: a lattice's sparse box holds nothing), but for a few at the face
-       of a box it still touches without them (under LEX.seed_layer_share of the layer, as
-       a seed's corner voxels).  A seed where a rail
-       runs into a leg's top spans both; grown down the leg (each layer of the leg filling
-       enough of the wide box), the leg's box keeps the rail's width at its top, 40% deeper
-       than the leg (psb m894, m923, m927; m918's aprons once out of the top).  A layer with
-       voxels of its own (a tapered leg's outer layer near its wide end) stays, and so do a
-       stick's ends: two rails meeting at a corner both hold it, and neither may give it
-       up (psb m892's frame).  Each stick sees the others as already peeled.
+       LOOSE_FILL of its box), short of the board's outer layer on the stick's side, is
+       the board's, however full: an apron's seed at a leg's top grows up through the
+       tabletop above it (psb m918's aprons, 97 mm tall for 54).  The board's outer layer
+       holds the stick's end too, and the face its box is refined onto.
+    2. A stick loses the thinly filled layers along its length whose filled voxels all lie
+       in other primitives' boxes (but a block's under HOLDER_FILL full: a lattice's
+       sparse box holds nothing), but for a few at the face of a box it still touches
+       without them (under LEX.seed_layer_share of the layer, as a seed's corner voxels).
+       A seed where a rail runs into a leg's top spans both; grown down the leg (each
+       layer of the leg filling enough of the wide box), the leg's box keeps the rail's
+       width at its top, 40% deeper than the leg (psb m894, m923, m927; m918's aprons once
+       out of the top).  A layer with voxels of its own (a tapered leg's outer layer near
+       its wide end) stays, and so do a stick's ends: two rails meeting at a corner both
+       hold it, and neither may give it up (psb m892's frame).
+
+    No layer goes whose loss would leave a neighbour unjoined (``joined``).  Each stick
+    sees the others as already peeled.
     """
     out = list(items)
     boards = [(np.array(q.lo), np.array(q.hi)) for q in out
@@ -405,14 +408,14 @@ def peel_borrowed_layers(items: list, filled: np.ndarray, integral: Integral,
                 return False
         return True
 
-    for peel, loose_only in ((in_board, False), (borrowed, True)):
+    for peel, sides_only in ((in_board, False), (borrowed, True)):
         for i, p in enumerate(out):
-            if p.kind not in PEELED_KINDS or (loose_only and p.fill >= LOOSE_FILL):
+            if p.kind not in PEELED_KINDS:
                 continue
             length = int(np.argmax(np.subtract(p.hi, p.lo)))
-            axes = [k for k in range(3) if not loose_only or k != length]
+            axes = [k for k in range(3) if not sides_only or k != length]
             lo, hi = _peeled(i, np.array(p.lo), np.array(p.hi), peel,
-                             partial(joined, strict=loose_only), axes)
+                             partial(joined, strict=sides_only), axes)
             if tuple(lo) != tuple(p.lo) or tuple(hi) != tuple(p.hi):
                 out[i] = _reboxed(p, filled, lo, hi, lo_mm=None, hi_mm=None)
     return out
