@@ -436,8 +436,7 @@ def _in_line(q: Primitive, p: Primitive) -> tuple:
     side rail butts into a front rail that runs on past it to the corner (psb m918), the
     corner's voxels are in line with both."""
     lo, hi = np.array(q.lo), np.array(q.hi)
-    if q.kind not in PEELED_KINDS or np.any(lo > np.array(p.hi) + 1) or np.any(
-            np.array(p.lo) > hi + 1):
+    if q.kind not in PEELED_KINDS or not _meet(lo - 1, hi + 1, p.lo, p.hi):
         return lo, hi
     a = int(np.argmax(hi - lo))
     lo[a], hi[a] = min(lo[a], p.lo[a]), max(hi[a], p.hi[a])
@@ -446,8 +445,9 @@ def _in_line(q: Primitive, p: Primitive) -> tuple:
 
 def _peeled(i, lo, hi, peel, joined, axes) -> tuple[np.ndarray, np.ndarray]:
     """The box lo..hi without the outer layers across ``axes`` that ``peel(i, axis,
-    layer_lo, layer_hi, new_lo, new_hi)`` takes and whose loss leaves the primitive ``joined(i, lo,
-    hi, new_lo, new_hi)``, as long as any is taken (never thinner than one layer)."""
+    layer_lo, layer_hi, new_lo, new_hi)`` takes and whose loss leaves the primitive
+    ``joined(i, lo, hi, new_lo, new_hi)``, as long as any is taken (never thinner than
+    one layer)."""
     changed = True
     while changed:
         changed = False
@@ -455,16 +455,14 @@ def _peeled(i, lo, hi, peel, joined, axes) -> tuple[np.ndarray, np.ndarray]:
             for side in (0, 1):
                 if hi[axis] - lo[axis] <= 1:
                     continue
-                llo, lhi = lo.copy(), hi.copy()
-                if side:
-                    llo[axis] = hi[axis] - 1
-                else:
-                    lhi[axis] = lo[axis] + 1
                 nlo, nhi = lo.copy(), hi.copy()
+                llo, lhi = lo.copy(), hi.copy()  # the layer: what the new box leaves out
                 if side:
                     nhi[axis] -= 1
+                    llo[axis] = nhi[axis]
                 else:
                     nlo[axis] += 1
+                    lhi[axis] = nlo[axis]
                 if peel(i, axis, llo, lhi, nlo, nhi) and joined(i, lo, hi, nlo, nhi):
                     lo, hi = nlo, nhi
                     changed = True
