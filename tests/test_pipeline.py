@@ -223,6 +223,37 @@ def test_legs_and_aprons_drawn_through_the_top_and_each_other_come_apart():
     assert all(p.hi_mm[2] < H - T + 3 for p in aprons), [p.hi_mm for p in aprons]
 
 
+def test_corner_posts_with_the_pedestal_sides_and_back_let_into_them_stay_posts():
+    from flatpack.lex import lex
+    # a desk whose drawer pedestal stands on four 27 mm corner posts, its thin sides and its
+    # back frame (rails and a panel) let into the posts' middles (psb m770).  The back's and
+    # sides' boxes, larger, take the back posts' voxels first: each post must still come
+    # out whole, from the floor to the top
+    W, D, H, P, T, R = 714.0, 350.0, 423.0, 27.0, 7.0, 14.0
+    x0, x1 = 76.0, 330.0
+    parts = [((-W / 2, -D / 2, H - 14), (W / 2, D / 2, H)),  # desk top
+             ((-357, -20, 936), (357, D / 2 - 10, 950))]  # hutch top on its sides
+    parts += [((x, -20, H), (x + 14, D / 2 - 10, 936)) for x in (-343, 330)]
+    posts = [(x, y) for x in (x0, x1 - P, -330) for y in (-D / 2, D / 2 - P)]
+    parts += [((x, y, 0), (x + P, y + P, H - 14)) for x, y in posts]
+    parts += [((x, -D / 2 + P / 2, 50), (x + T, D / 2 - P / 2, H - 14))
+              for x in (x0 + P / 2 - T / 2, x1 - P / 2 - T / 2)]
+    yb = D / 2 - P / 2
+    parts += [((x0 + P / 2, yb - R / 2, 50), (x1 - P / 2, yb + R / 2, 104)),
+              ((x0 + P / 2, yb - R / 2, H - 68), (x1 - P / 2, yb + R / 2, H - 14)),
+              ((x0 + P / 2, yb - T / 2, 104), (x1 - P / 2, yb + T / 2, H - 68)),
+              ((x0 + P, -D / 2 + P, 50), (x1 - P, D / 2 - P, 58))]  # pedestal bottom
+    mesh = trimesh.util.concatenate([trimesh.creation.box(
+        bounds=np.array([lo, hi], float)) for lo, hi in parts])
+    placed = _placed(mesh)
+    prims = lex(voxelize(placed), mesh=placed)
+    for x, y in posts:
+        found = [p for p in prims.items if np.allclose(p.lo_mm, (x, y, 0), atol=3)
+                 and np.allclose(p.hi_mm, (x + P, y + P, H - 14), atol=3)]
+        assert len(found) == 1 and found[0].kind == "leg" and found[0].fill > 0.85, (
+            (x, y), [(p.kind, p.lo_mm, p.hi_mm, p.fill) for p in prims.items])
+
+
 def test_a_leg_does_not_run_on_up_the_side_through_the_bottom_it_carries():
     from flatpack.lex import lex
     # a cabinet on four legs whose back legs sit right under the sides' back edges and the

@@ -525,8 +525,16 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
         box_filled = filled[sl]
         new = int((box_filled & ~claimed[sl]).sum())
         n_box = int(box_filled.sum())
-        if n_box < LEX.min_voxels or new < LEX.min_new_share * n_box:
+        if n_box < LEX.min_voxels:
             continue
+        if new < LEX.min_new_share * n_box:
+            if thin_axis[i] >= 0:
+                continue
+            freed = free_stick(glo[i], ghi[i], chosen, filled)
+            if freed is None:
+                continue
+            chosen = freed
+            claimed = _claimed(chosen, filled)
         claimed[sl] |= box_filled
         chosen.append((glo[i].copy(), ghi[i].copy(), int(vals[i]), n_box))
 
@@ -586,6 +594,63 @@ SEGMENT_GAIN = 0.8  # segments are kept when they hold at most this share of the
 MAX_SEGMENTS = 16  # slabs across a piece
 MAX_BOXES = 4 * MAX_SEGMENTS  # for one piece (a box shell cut twice): a shape, not its voxels
 MIN_COVERED = 64  # voxels of a box worth cutting into slabs
+
+
+def free_stick(lo: np.ndarray, hi: np.ndarray, chosen: list, filled: np.ndarray) -> list | None:
+    """The boxes ``chosen`` so far cut back to let through the stick lo..hi they swallowed,
+    or None.  Panels grown over a thin post they are let into (a pedestal's back frame and
+    sides in its corner posts' middles: psb m770) take the post's voxels first, being
+    larger, and the post would be dropped as adding nothing new.  A panel the stick lies
+    along the edge of (across the panel's plane) ends at the stick's face instead, when:
+
+    - the stick runs on past all those panels along its length, further than it is thick
+      (down to the floor).  A stile of a framed panel ends with it; a tray's rim runs
+      from one half of the tray into the other; a hutch's post only into the boards it is
+      let into;
+    - the stick then adds its share of new voxels.
+
+    A board the stick only pokes into (for no more than it is thick: a top, a shelf), or
+    that passes behind it, is left as it is."""
+    length = int(np.argmax(hi - lo))
+    thick = int(np.max(np.delete(hi - lo, length)))
+    out = list(chosen)
+    for k, (blo, bhi, val, _n) in enumerate(chosen):
+        if _box_overlap(lo, hi, blo, bhi) <= 0 or val > PANEL_Z:
+            continue
+        if min(hi[length], bhi[length]) - max(lo[length], blo[length]) <= thick:
+            continue  # the stick's end let into a board (a top, a shelf): the board's
+        t = val - PANEL_X
+        a = 3 - length - t
+        if t == length or 3 * (hi[a] - lo[a]) > bhi[a] - blo[a]:
+            continue  # not lying along the panel's edge
+        nlo, nhi = blo.copy(), bhi.copy()
+        if hi[a] >= bhi[a] - 1 and lo[a] > blo[a]:
+            nhi[a] = lo[a]
+        elif lo[a] <= blo[a] + 1 and hi[a] < bhi[a]:
+            nlo[a] = hi[a]
+        else:
+            continue  # a board passing behind the stick keeps its voxels
+        sl = tuple(slice(int(x), int(y)) for x, y in zip(nlo, nhi))
+        out[k] = (nlo, nhi, val, int(filled[sl].sum()))
+    carved = [c for o, c in zip(out, chosen) if o is not c]
+    if not carved:
+        return None
+    if not (lo[length] < min(c[0][length] for c in carved) - thick
+            or hi[length] > max(c[1][length] for c in carved) + thick):
+        return None  # the stick ends within the boards: a stile of a framed panel
+    claimed = _claimed(out, filled)
+    sl = tuple(slice(int(x), int(y)) for x, y in zip(lo, hi))
+    if int((filled[sl] & ~claimed[sl]).sum()) < LEX.min_new_share * int(filled[sl].sum()):
+        return None
+    return out
+
+
+def _claimed(chosen: list, filled: np.ndarray) -> np.ndarray:
+    """The filled voxels inside any of the ``chosen`` boxes."""
+    mask = np.zeros(filled.shape, dtype=bool)
+    for blo, bhi, _val, _n in chosen:
+        mask[tuple(slice(int(x), int(y)) for x, y in zip(blo, bhi))] = True
+    return mask & filled
 
 
 def _slab_boxes(sub: np.ndarray, axis: int) -> list[tuple[list, list]]:
