@@ -596,6 +596,11 @@ MAX_BOXES = 4 * MAX_SEGMENTS  # for one piece (a box shell cut twice): a shape, 
 MIN_COVERED = 64  # voxels of a box worth cutting into slabs
 
 
+# a post is solid: every cross-section of its box at least this filled.  The corner where
+# a cabinet side's and its back's edges meet, which a foot's stick grows up, fills 0.7
+POST_FILL = 0.9
+
+
 def free_stick(lo: np.ndarray, hi: np.ndarray, chosen: list, filled: np.ndarray) -> list | None:
     """The boxes ``chosen`` so far cut back to let through the stick lo..hi they swallowed,
     or None.  Panels grown over a thin post they are let into (a pedestal's back frame and
@@ -610,9 +615,13 @@ def free_stick(lo: np.ndarray, hi: np.ndarray, chosen: list, filled: np.ndarray)
     - the stick then adds its share of new voxels.
 
     A board the stick only pokes into (for no more than it is thick: a top, a shelf), or
-    that passes behind it, is left as it is."""
+    that passes behind it, is left as it is; a stick that is no solid post (POST_FILL)
+    is not let through."""
     length = int(np.argmax(hi - lo))
     thick = int(np.max(np.delete(hi - lo, length)))
+    box = filled[tuple(slice(int(x), int(y)) for x, y in zip(lo, hi))]
+    if box.mean(axis=tuple(k for k in range(3) if k != length)).min() < POST_FILL:
+        return None  # no post: the corner where a side's and a back's edges meet
     out = list(chosen)
     for k, (blo, bhi, val, _n) in enumerate(chosen):
         if _box_overlap(lo, hi, blo, bhi) <= 0 or val > PANEL_Z:
