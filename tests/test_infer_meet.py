@@ -18,6 +18,7 @@ from flatpack.infer import (
     remove_overlaps,
     shape_curved_trims,
 )
+from flatpack.joints import recipe_for
 
 
 def box(key, name, lo, hi, **kw):
@@ -174,13 +175,13 @@ def test_a_joint_across_a_gap_is_dropped_and_the_part_joined_to_what_it_touches(
     assert {j.a for j in joints} | {j.b for j in joints} == {"p1", "p2", "p3"}
 
 
-def _carcass(back_lo, back_hi):
+def _carcass(back_lo, back_hi, back_t=3.0):
     return [box("p1", "side", (-400, -200, 0), (-382, 200, 800), thin_axis=0),
             box("p2", "side", (382, -200, 0), (400, 200, 800), thin_axis=0),
             box("p3", "bottom", (-382, -200, 0), (382, 200, 18)),
             box("p4", "top", (-382, -200, 782), (382, 200, 800)),
             box("p5", "shelf", (-382, -200, 400), (382, 197, 418)),
-            box("p6", "back", back_lo, back_hi, thin_axis=1, thickness_mm=3.0)]
+            box("p6", "back", back_lo, back_hi, thin_axis=1, thickness_mm=back_t)]
 
 
 def test_a_back_set_in_between_the_sides_is_laid_over_their_rear_edges():
@@ -201,6 +202,23 @@ def test_a_back_set_in_between_the_sides_is_laid_over_their_rear_edges():
     joints = [Joint("p1", "p6", 1, -1, "g")]
     overlay_inset_backs(drafts, joints, tol=5.0, diags=[])
     assert list(drafts[-1].lo) == [-400, 200, 0] and len(joints) == 1
+
+
+def test_a_back_thick_enough_for_dowels_stays_between_the_sides_and_butts_them():
+    # a 28 mm board between the sides (psb m845) is a carcass panel: where the model has
+    # it, its joints turned round so they take the carcass's dowels, not a back's screws
+    # through the side; the shelf resting against it still has no connector
+    drafts = _carcass((-382, 172, 18), (382, 200, 782), back_t=28.0)
+    joints = [Joint("p1", "p6", 0, 1, "g"), Joint("p4", "p6", 1, -1, "g"),
+              Joint("p5", "p6", 1, -1, "g")]
+    diags = []
+    overlay_inset_backs(drafts, joints, tol=5.0, diags=diags)
+    back = drafts[-1]
+    assert list(back.lo) == [-382, 172, 18] and list(back.hi) == [382, 200, 782]
+    assert [(j.a, j.b, j.axis, j.side) for j in joints] == [
+        ("p6", "p1", 0, -1), ("p6", "p4", 1, 1), ("p5", "p6", 1, -1)]
+    assert diags == []
+    assert recipe_for("back", "side")[0] == ["dowel-8x30"]
 
 
 def test_slides_each_drawer_and_the_doors_are_steps_of_their_own():
