@@ -18,7 +18,7 @@ from flatpack.infer import (
     remove_overlaps,
     shape_curved_trims,
 )
-from flatpack.joints import recipe_for
+from flatpack.joints import recipe_for, recipe_names
 
 
 def box(key, name, lo, hi, **kw):
@@ -204,21 +204,25 @@ def test_a_back_set_in_between_the_sides_is_laid_over_their_rear_edges():
     assert list(drafts[-1].lo) == [-400, 200, 0] and len(joints) == 1
 
 
-def test_a_back_thick_enough_for_dowels_stays_between_the_sides_and_butts_them():
-    # a 28 mm board between the sides (psb m845) is a carcass panel: where the model has
-    # it, its joints turned round so they take the carcass's dowels, not a back's screws
-    # through the side; the shelf resting against it still has no connector
+def test_a_back_thick_enough_for_dowels_stays_between_the_sides_and_is_dowelled():
+    # a 28 mm board between the sides (psb m845) is a carcass panel: it stays where the
+    # model has it, and the parts it meets take the carcass's dowels, not a back's 16 mm
+    # screws through 28 mm; the shelf resting against it still has no connector
     drafts = _carcass((-382, 172, 18), (382, 200, 782), back_t=28.0)
     joints = [Joint("p1", "p6", 0, 1, "g"), Joint("p4", "p6", 1, -1, "g"),
               Joint("p5", "p6", 1, -1, "g")]
+    before = list(joints)
     diags = []
     overlay_inset_backs(drafts, joints, tol=5.0, diags=diags)
-    back = drafts[-1]
-    assert list(back.lo) == [-382, 172, 18] and list(back.hi) == [382, 200, 782]
-    assert [(j.a, j.b, j.axis, j.side) for j in joints] == [
-        ("p6", "p1", 0, -1), ("p6", "p4", 1, 1), ("p5", "p6", 1, -1)]
-    assert diags == []
-    assert recipe_for("back", "side")[0] == ["dowel-8x30"]
+    by = {d.key: d for d in drafts}
+    assert list(by["p6"].lo) == [-382, 172, 18] and list(by["p6"].hi) == [382, 200, 782]
+    assert joints == before and diags == []
+    assert recipe_for(*recipe_names(by["p1"], by["p6"]))[0] == ["dowel-8x30"]
+    assert recipe_for(*recipe_names(by["p4"], by["p6"]))[0] == ["dowel-8x30"]
+    assert recipe_names(by["p5"], by["p6"]) == ("shelf", "back")
+    thin = _carcass((-400, 200, 0), (400, 203, 800))
+    assert recipe_names(thin[0], thin[-1]) == ("side", "back")
+    assert recipe_for("side", "back")[0] == ["screw-3.5x16"]
 
 
 def test_slides_each_drawer_and_the_doors_are_steps_of_their_own():

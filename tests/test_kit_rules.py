@@ -9,6 +9,7 @@ import pytest
 
 from conftest import EXAMPLES
 from flatpack.config import load_config
+from flatpack.errors import InputError
 from flatpack.kitmodel import FACE_AXIS
 from flatpack.samplekit import sample_kit
 from flatpack.solve import AxisSystem, BoxSystem
@@ -552,3 +553,29 @@ def test_a_top_lying_on_its_sides_with_its_ends_partly_over_their_edges_covers_t
                              Joint("p1", "p6", 2, 1, "default")], 6.0, diags)
     assert top.lo[0] == pytest.approx(left.lo[0]) and top.hi[0] == pytest.approx(right.hi[0])
     assert left.hi[2] == pytest.approx(top.lo[2]) and right.hi[2] == pytest.approx(top.lo[2])
+
+
+def test_every_pin_fits_its_holes_and_a_too_long_one_is_refused(tmp_path, monkeypatch):
+    # a pin blind at both ends longer than its two holes holds the parts apart: the M8
+    # hanger bolt was 60 mm for a 14 mm insert and 30 mm in the leg, so every table's
+    # legs stood 16 mm off its top
+    import shutil
+
+    from flatpack import joints
+    cons, _ = joints.connector_catalog()
+    for name, c in cons.items():
+        if c["kind"] == "pin" and c["depth_face_mm"] > 0:
+            assert c["depth_face_mm"] + c["depth_end_mm"] >= c["length_mm"], name
+    bad = tmp_path / "catalog"
+    shutil.copytree(joints.CATALOG_DIR, bad)
+    text = (bad / "connectors.toml").read_text(encoding="utf-8")
+    (bad / "connectors.toml").write_text(text.replace(
+        "length_mm = 44.0", "length_mm = 60.0", 1), encoding="utf-8")
+    monkeypatch.setattr(joints, "CATALOG_DIR", bad)
+    joints.connector_catalog.cache_clear()
+    try:
+        with pytest.raises(InputError, match="hanger-bolt-m8: 60 mm long"):
+            joints.connector_catalog()
+    finally:
+        monkeypatch.undo()
+        joints.connector_catalog.cache_clear()

@@ -717,12 +717,14 @@ def overlay_inset_backs(drafts: list[Draft], joints: list[Joint], tol: float,
     is laid over their rear edges instead, as on a knock-down cabinet's nailed-on back
     (rules.md), and screwed to them: it covers the carcass's rear, and the piece grows
     by its thickness in depth.  (I128)  A back thick enough for the carcass's dowels in
-    its edges (a 28 mm board between the sides: psb m845) is a carcass panel: it stays
-    where the model has it, dowelled to the parts round it."""
-    for b in [d for d in drafts if d.name == "back" and d.supply == "sheet"]:
+    its edges (a 28 mm board between the sides: psb m845; 44 mm of solid pine: m851) is a
+    carcass panel: it stays where the model has it, dowelled to the parts round it
+    (joints.recipe_names)."""
+    for b in [d for d in drafts if d.name == "back"]:
         t = b.thin_axis
         if float(b.thickness_mm or b.size[t]) >= edge_pinned_thickness():
-            _pin_thick_back(b, drafts, joints)
+            continue  # a carcass panel (joints.recipe_names)
+        if b.supply != "sheet":
             continue
         others = [d for d in drafts if d is not b]
         if not others:
@@ -759,18 +761,6 @@ def overlay_inset_backs(drafts: list[Draft], joints: list[Joint], tol: float,
         _diag(diags, "I128", f"{b.key} (back) sat between {', '.join(d.key for d in frame)} on its "
                              f"edges; laid over their rear edges instead (+{grow[0]} x +{grow[1]} mm), "
                              f"the piece {thick:.0f} mm deeper", (b.key,) + tuple(d.key for d in frame))
-
-
-def _pin_thick_back(b: Draft, drafts: list[Draft], joints: list[Joint]) -> None:
-    """A back thick enough for dowels is joined as a carcass panel: the joints a back laid
-    over the edges is screwed by (side>back: a 16 mm screw through the back) turn round
-    to back>part, which takes the carcass's pins; the holes still go by the parts'
-    faces and ends (joints.Joiner.run).  What no connector holds (a shelf resting on
-    its pins against the back) stays as it is."""
-    from .joints import recipe_for
-    name = {d.key: d.name for d in drafts}
-    joints[:] = [Joint(j.b, j.a, j.axis, -j.side, j.source)
-                 if j.b == b.key and recipe_for(name[j.a], b.name)[0] else j for j in joints]
 
 
 def _cover_rear_edges(b: Draft, frame: list[Draft], axes: list[int], diags: list) -> None:

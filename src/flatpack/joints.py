@@ -27,7 +27,7 @@ from .catalog import CATALOG_DIR
 from .config import Config
 from .constants import TOL
 from .errors import InputError
-from .infer import EDGE_MM, FROM_FRONT, WALLS, Draft, SizedKit, rule_for
+from .infer import EDGE_MM, FROM_FRONT, WALLS, Draft, SizedKit, edge_pinned_thickness, rule_for
 from .kitmodel import (
     FACE_AXIS,
     Connector,
@@ -65,6 +65,11 @@ def connector_catalog() -> tuple[dict, list]:
     for name, c in cons.items():
         if c.get("kind") not in ("pin", "cam", "support", "hinge", "screwed"):
             raise InputError(f"{path}: connectors.{name}.kind {c.get('kind')!r} is unknown")
+        if (c.get("kind") == "pin" and c.get("depth_face_mm", 0.0) > 0
+                and c["depth_face_mm"] + c["depth_end_mm"] < c["length_mm"]):
+            # blind at both ends: a pin longer than its holes holds the parts apart
+            raise InputError(f"{path}: connectors.{name}: {c['length_mm']:g} mm long, its holes "
+                             f"{c['depth_face_mm']:g} + {c['depth_end_mm']:g} mm deep")
         smaller = c.get("smaller")
         if smaller is not None and (c["kind"] != "pin" or cons.get(smaller, {}).get("kind") != "pin"):
             raise InputError(f"{path}: connectors.{name}.smaller {smaller!r} is no pin "
@@ -80,6 +85,19 @@ def recipe_for(a_name: str, b_name: str) -> tuple[list[str], str]:
             if pa in (a_name, "*") and pb in (b_name, "*"):
                 return list(r.get("connectors", [])), pair
     return [], ""
+
+
+def recipe_names(a: Draft, b: Draft) -> tuple[str, str]:
+    """The names a joint's connectors are looked up by: its parts', a>b.  A back thick
+    enough for the carcass's pins in its edges (infer.edge_pinned_thickness) stays where
+    the model has it, a carcass panel: the parts it meets are joined to it as to any
+    other, back>part, not screwed on through it (side>back: a 16 mm screw through 28 or
+    44 mm would not reach).  What no connector holds (a shelf resting against it) stays
+    so."""
+    if (b.name == "back" and float(b.thickness_mm or b.size[b.thin_axis]) >= edge_pinned_thickness()
+            and recipe_for(a.name, b.name)[0]):
+        return b.name, a.name
+    return a.name, b.name
 
 
 # ---------------------------------------------------------------- part frames
@@ -605,7 +623,7 @@ class Joiner:
                 # the desk's side, beside the top it was parsed onto): nothing to drill
                 self.by_joint[(j.a, j.b)] = []
                 continue
-            names, pair = recipe_for(a.name, b.name)
+            names, pair = recipe_for(*recipe_names(a, b))
             made = []
             skip = []
             # the connector goes by the names; its holes by the parts as they were sized:
