@@ -579,3 +579,40 @@ def test_every_pin_fits_its_holes_and_a_too_long_one_is_refused(tmp_path, monkey
     finally:
         monkeypatch.undo()
         joints.connector_catalog.cache_clear()
+
+
+def test_a_dowel_in_holes_shallower_than_it_is_long_is_cut_to_them(tmp_path):
+    # aprons 12 mm thick glued on the legs' outer faces: a dowel goes 10 mm into the apron
+    # (2 mm short of its far face) and 15 into the leg (short of the other apron's dowel),
+    # 25 mm for a 30 mm dowel; the assembler is told to cut each to 24 mm (I303)
+    import trimesh
+
+    from flatpack.kit import build_kit
+    from flatpack.pipeline import AnalysisOptions
+    W, H, L, A, T = 600.0, 720.0, 40.0, 12.0, 25.0
+    z0 = H - T - 80
+    boxes = [((-W / 2, -W / 2, H - T), (W / 2, W / 2, H)),
+             ((-W / 2, -W / 2, z0), (W / 2, -W / 2 + A, H - T)),
+             ((-W / 2, W / 2 - A, z0), (W / 2, W / 2, H - T)),
+             ((-W / 2, -W / 2 + A, z0), (-W / 2 + A, W / 2 - A, H - T)),
+             ((W / 2 - A, -W / 2 + A, z0), (W / 2, W / 2 - A, H - T))]
+    boxes += [((x, y, 0), (x + L, y + L, H - T)) for x in (-W / 2 + A, W / 2 - A - L)
+              for y in (-W / 2 + A, W / 2 - A - L)]
+    mesh = trimesh.util.concatenate([trimesh.creation.box(bounds=np.array(b, float)) for b in boxes])
+    path = tmp_path / "apron-table.obj"
+    mesh.export(path)
+    _, kit = build_kit(str(path), AnalysisOptions(furniture_type="table", units="mm"),
+                       load_config(None), nest_parts=False)
+    parts = {p.id: p for p in kit.parts}
+    notes = {d.message.split(":")[0]: d.message for d in kit.diagnostics if d.code == "I303"}
+    short = 0
+    for c in kit.connectors:
+        if c.type != "dowel-8x30":
+            continue
+        room = sum(min(h.depth_mm for h in parts[k].holes if h.connector == c.id) for k in c.parts)
+        if room < 29.5:
+            short += 1
+            assert notes.get(c.id, "").endswith(f"cut each to {int(room) - 1} mm"), (c.id, room, notes)
+        else:
+            assert c.id not in notes
+    assert short >= 4 and len(notes) == short
