@@ -616,3 +616,14 @@ def test_a_dowel_in_holes_shallower_than_it_is_long_is_cut_to_them(tmp_path):
         else:
             assert c.id not in notes
     assert short >= 4 and len(notes) == short
+
+
+def test_a_short_joint_holds_two_dowels_where_they_fit():
+    from flatpack.joints import spread
+    # a 60 mm rail's end: two 8 mm dowels at its thirds (a diameter from the ends, two
+    # from each other); a 40 mm one has room for one only, in the middle
+    assert spread(0.0, 60.0, 32.0, 152.4, 2, 8.0) == [20.0, 40.0]
+    assert spread(0.0, 40.0, 32.0, 152.4, 2, 8.0) == [20.0]
+    assert spread(0.0, 60.0, 32.0, 152.4, 2) == [30.0]  # no pin size: as before
+    assert spread(0.0, 60.0, 32.0, 152.4, 1, 8.0) == [30.0]
+    assert len(spread(0.0, 600.0, 32.0, 152.4, 2, 8.0)) == 4  # long joints as before

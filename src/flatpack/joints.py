@@ -333,10 +333,17 @@ def joint_line(a: Draft, b: Draft, axis: int, side: int):
     return plane, u, rng[u], v, (rng[v][0] + rng[v][1]) / 2, rng[v]
 
 
-def spread(lo: float, hi: float, first: float, spacing: float, min_count: int) -> list[float]:
-    """Positions along a joint: one per ``spacing`` plus one, the ends ``first`` in."""
+def spread(lo: float, hi: float, first: float, spacing: float, min_count: int,
+           pin_mm: float = 0.0) -> list[float]:
+    """Positions along a joint: one per ``spacing`` plus one, the ends ``first`` in.  A
+    joint too short for that takes one in the middle, or, for pins of ``pin_mm`` that
+    should be at least two, two at its thirds where each stays a diameter from the ends
+    and two diameters from the other (rules.md section 3: edge clearance at least the
+    radius, past the hole; a 60 mm rail's end holds two 8 mm dowels)."""
     length = hi - lo
     if length <= 2 * first + 10:
+        if min_count >= 2 and pin_mm > 0 and length >= 6 * pin_mm:
+            return [lo + length / 3, lo + 2 * length / 3]
         return [(lo + hi) / 2]
     n = min(max(min_count, 1 + int(length // spacing)), 200)
     if n == 1:
@@ -436,7 +443,7 @@ class Joiner:
     def pins(self, ctype, a, b, axis, side, skip=(), why=()):
         c = self.cons[ctype]
         plane, u, (u0, u1), v, vm, _ = joint_line(a, b, axis, side)
-        pos = spread(u0, u1, c["first_mm"], c["spacing_mm"], c["min_count"])
+        pos = spread(u0, u1, c["first_mm"], c["spacing_mm"], c["min_count"], c["diameter_mm"])
         pos = [p for p in pos if all(abs(p - s) > 12 for s in skip)]
         into_b = np.zeros(3)
         into_b[axis] = -float(side)
