@@ -710,6 +710,12 @@ def edge_pinned_thickness() -> float:
     return 2.0 * min(pins) if pins else math.inf
 
 
+def carcass_back(d: Draft) -> bool:
+    """Is d a back thick enough for the carcass's pins in its edges: a carcass panel that
+    stays where the model has it, dowelled to the parts round it (joints.recipe_names)?"""
+    return d.name == "back" and float(d.thickness_mm or d.size[d.thin_axis]) >= edge_pinned_thickness()
+
+
 def overlay_inset_backs(drafts: list[Draft], joints: list[Joint], tol: float,
                         diags: list) -> None:
     """A thin back set in between the carcass parts meets them only with its edges: held
@@ -721,11 +727,9 @@ def overlay_inset_backs(drafts: list[Draft], joints: list[Joint], tol: float,
     carcass panel: it stays where the model has it, dowelled to the parts round it
     (joints.recipe_names)."""
     for b in [d for d in drafts if d.name == "back"]:
-        t = b.thin_axis
-        if float(b.thickness_mm or b.size[t]) >= edge_pinned_thickness():
-            continue  # a carcass panel (joints.recipe_names)
-        if b.supply != "sheet":
+        if carcass_back(b) or b.supply != "sheet":
             continue
+        t = b.thin_axis
         others = [d for d in drafts if d is not b]
         if not others:
             continue

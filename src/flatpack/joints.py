@@ -27,7 +27,7 @@ from .catalog import CATALOG_DIR
 from .config import Config
 from .constants import TOL
 from .errors import InputError
-from .infer import EDGE_MM, FROM_FRONT, WALLS, Draft, SizedKit, edge_pinned_thickness, rule_for
+from .infer import EDGE_MM, FROM_FRONT, WALLS, Draft, SizedKit, carcass_back, rule_for
 from .kitmodel import (
     FACE_AXIS,
     Connector,
@@ -89,13 +89,11 @@ def recipe_for(a_name: str, b_name: str) -> tuple[list[str], str]:
 
 def recipe_names(a: Draft, b: Draft) -> tuple[str, str]:
     """The names a joint's connectors are looked up by: its parts', a>b.  A back thick
-    enough for the carcass's pins in its edges (infer.edge_pinned_thickness) stays where
-    the model has it, a carcass panel: the parts it meets are joined to it as to any
-    other, back>part, not screwed on through it (side>back: a 16 mm screw through 28 or
-    44 mm would not reach).  What no connector holds (a shelf resting against it) stays
-    so."""
-    if (b.name == "back" and float(b.thickness_mm or b.size[b.thin_axis]) >= edge_pinned_thickness()
-            and recipe_for(a.name, b.name)[0]):
+    enough for the carcass's pins in its edges (infer.carcass_back) stays where the model
+    has it, a carcass panel: the parts it meets are joined to it as to any other,
+    back>part, not screwed on through it (side>back: a 16 mm screw through 28 or 44 mm
+    would not reach).  What no connector holds (a shelf resting against it) stays so."""
+    if carcass_back(b) and recipe_for(a.name, b.name)[0]:
         return b.name, a.name
     return a.name, b.name
 

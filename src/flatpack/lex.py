@@ -533,8 +533,7 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
             freed = free_stick(glo[i], ghi[i], chosen, filled)
             if freed is None:
                 continue
-            chosen = freed
-            claimed = _claimed(chosen, filled)
+            chosen, claimed = freed
         claimed[sl] |= box_filled
         chosen.append((glo[i].copy(), ghi[i].copy(), int(vals[i]), n_box))
 
@@ -601,9 +600,9 @@ MIN_COVERED = 64  # voxels of a box worth cutting into slabs
 POST_FILL = 0.9
 
 
-def free_stick(lo: np.ndarray, hi: np.ndarray, chosen: list, filled: np.ndarray) -> list | None:
+def free_stick(lo: np.ndarray, hi: np.ndarray, chosen: list, filled: np.ndarray):
     """The boxes ``chosen`` so far cut back to let through the stick lo..hi they swallowed,
-    or None.  Panels grown over a thin post they are let into (a pedestal's back frame and
+    and the filled voxels they claim then, or None.  Panels grown over a thin post they are let into (a pedestal's back frame and
     sides in its corner posts' middles: psb m770) take the post's voxels first, being
     larger, and the post would be dropped as adding nothing new.  A panel the stick lies
     along the edge of (across the panel's plane) ends at the stick's face instead, when:
@@ -651,7 +650,7 @@ def free_stick(lo: np.ndarray, hi: np.ndarray, chosen: list, filled: np.ndarray)
     sl = tuple(slice(int(x), int(y)) for x, y in zip(lo, hi))
     if int((filled[sl] & ~claimed[sl]).sum()) < LEX.min_new_share * int(filled[sl].sum()):
         return None
-    return out
+    return out, claimed
 
 
 def _claimed(chosen: list, filled: np.ndarray) -> np.ndarray:
