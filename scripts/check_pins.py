@@ -7,7 +7,8 @@ run over ``../shared/data/meshes``.  For every pin connector (catalog/connectors
 kind "pin") it checks:
 
 - a screw or nail through one part reaches half its end depth into the other;
-- a pin blind at both ends fits its holes, or the kit says what to cut it to (I303);
+- a pin blind at both ends fits its holes, or the kit says what to cut it to (I303 and the
+  connector's cut_length_mm, no longer than the holes);
 
 and for every hole that a blind one stops short of its part's far face and lies on it.
 It prints the failures by connector type and joint, with the models they are in; it
@@ -30,7 +31,7 @@ WALL_MM = 2.0  # kit-format.md: a blind hole stops this short of the far face
 def kit_problems(kit: dict, cons: dict) -> list[tuple[str, str]]:
     """(what, where) for each problem of one kit."""
     parts = {p["id"]: p for p in kit["parts"]}
-    cut = {d["message"].split(":")[0] for d in kit.get("diagnostics", []) if d["code"] == "I303"}
+    noted = {d["message"].split(":")[0] for d in kit.get("diagnostics", []) if d["code"] == "I303"}
     out = []
     for c in kit["connectors"]:
         con = cons.get(c["type"], {})
@@ -45,9 +46,15 @@ def kit_problems(kit: dict, cons: dict) -> list[tuple[str, str]]:
         if through:
             if con["length_mm"] - through[0][0]["depth_mm"] < 0.5 * con["depth_end_mm"]:
                 out.append((f"{c['type']} does not reach through", where))
-        elif sum(min(h["depth_mm"] for h in hs) for hs in holes) < con["length_mm"] - 0.5:
-            if c["id"] not in cut:
-                out.append((f"{c['type']} longer than its holes, no cut length", where))
+            continue
+        room = sum(min(h["depth_mm"] for h in hs) for hs in holes)
+        cut = c.get("cut_length_mm")
+        if (cut is None) != (c["id"] not in noted):
+            out.append(("cut length and I303 disagree", where))
+        if cut is not None and cut > room:
+            out.append((f"{c['type']} cut longer than its holes", where))
+        elif cut is None and room < con["length_mm"] - 0.5:
+            out.append((f"{c['type']} longer than its holes, no cut length", where))
     for p in kit["parts"]:
         size = p["size_mm"]
         for h in p["holes"]:

@@ -367,11 +367,19 @@ def check_renders_non_blank(pdf, pages, tmp_path):
         assert inked > 0.01, (page.number, page.kind, inked)
 
 
+def step_count_text(template, item):
+    """What the step box prints for one (type, cut length, count) of step_hardware."""
+    typ, cut, count = item
+    w = template.words
+    return (w.step_count.format(count=count, type=typ) if cut is None else
+            w.step_count_cut.format(count=count, type=typ, length=num(cut)))
+
+
 def check_step_pages(kit, pdf, pages, template):
     """Each step page names exactly its step's parts and its connector counts."""
     labels = [p.label for p in kit.parts]
-    all_counts = {template.words.step_count.format(count=c, type=t)
-                  for s in kit.steps for t, c in step_hardware(kit, s)}
+    all_counts = {step_count_text(template, item) for s in kit.steps
+                  for item in step_hardware(kit, s)}
     steps = [p for p in pages if p.kind == "step"]
     assert len(steps) == len(kit.steps)
     for page, step in zip(steps, kit.steps, strict=True):
@@ -379,10 +387,9 @@ def check_step_pages(kit, pdf, pages, template):
         assert f"Step {step.n}" in text
         want = {kit.part(pid).label for pid in step.parts}
         assert labels_in(text, labels) == want, step.n
-        counts = {template.words.step_count.format(count=c, type=t)
-                  for t, c in step_hardware(kit, step)}
-        def shown(c, text=text):  # "4x dowel" is not shown by "14x dowel"
-            return re.search(rf"(?<![\d.]){re.escape(c)}", text) is not None
+        counts = {step_count_text(template, item) for item in step_hardware(kit, step)}
+        def shown(c, text=text):  # "4x dowel" is shown neither by "14x dowel" nor "4x dowel, cut"
+            return re.search(rf"(?<![\d.]){re.escape(c)}(?![\w,-])", text) is not None
         for c in counts:
             assert shown(c), (step.n, c)
         for c in all_counts - counts:

@@ -613,9 +613,20 @@ def test_a_dowel_in_holes_shallower_than_it_is_long_is_cut_to_them(tmp_path):
         if room < 29.5:
             short += 1
             assert notes.get(c.id, "").endswith(f"cut each to {int(room) - 1} mm"), (c.id, room, notes)
+            assert c.cut_mm == int(room) - 1 and c.to_json()["cut_length_mm"] == c.cut_mm
         else:
-            assert c.id not in notes
+            assert c.id not in notes and c.cut_mm is None and "cut_length_mm" not in c.to_json()
     assert short >= 4 and len(notes) == short
+    # the step that fits them says so: "4x dowel-8x30, cut to 24 mm"
+    from flatpack.booklet import build_pages, load_template
+    template = load_template()
+    steps = [page for page in build_pages(kit, template) if page.kind == "step"]
+    shown = [item for page in steps for item in page.hardware if item[1] is not None]
+    assert sum(n for _, _, n in shown) == sum(c.count for c in kit.connectors if c.cut_mm)
+    assert {length for _, length, _ in shown} == {c.cut_mm for c in kit.connectors if c.cut_mm}
+    texts = {t for page in steps for t in page.texts()}
+    for typ, length, n in shown:
+        assert template.words.step_count_cut.format(count=n, type=typ, length=f"{length:g}") in texts
 
 
 def test_a_short_joint_holds_two_dowels_where_they_fit():

@@ -659,36 +659,37 @@ class Joiner:
             self.by_joint[(j.a, j.b)] = made
         for key, q, into_b, dia, depth, cid in self.spares:
             self.sink.add(key, q, into_b, dia, depth, cid, optional=True)
-        for c in self.connectors:
-            self._cut_to_holes(c)
+        self.connectors = [self._cut_to_holes(c) for c in self.connectors]
         for p in self.sink.problems:
             self.diags.append({"code": "W301", "stage": "joints", "message": p,
                                "parts": [p.split(":", 1)[0]]})
         for p in self.sink.notes:
             self.diags.append({"code": "I302", "stage": "joints", "message": p, "parts": []})
 
-    def _cut_to_holes(self, c: Connector) -> None:
+    def _cut_to_holes(self, c: Connector) -> Connector:
         """A pin blind at both ends whose holes are shallower than it is long (stopped 2 mm
         inside a thin part, or short of another connector's hole) would hold its parts
         apart: the assembler is told to cut it to the shallowest pair of holes, less a
-        millimetre (I303)."""
+        millimetre (I303); the connector carries that length."""
         con = self.cons[c.type]
         if con["kind"] != "pin" or con.get("depth_face_mm", 0.0) <= 0:
-            return
+            return c
         depths = {}
         for key in c.parts:
             mine = [h for h in self.sink.holes.get(key, []) if h.connector == c.id]
             if not mine or any(h.through for h in mine):
-                return
+                return c
             depths[key] = min(h.depth_mm for h in mine)
         room = sum(depths.values())
         if room >= con["length_mm"] - 0.5:
-            return
+            return c
+        cut = float(math.floor(room) - 1)
         self.diags.append({
             "code": "I303", "stage": "joints", "parts": list(c.parts),
             "message": f"{c.id}: {c.count} x {c.type} between {' and '.join(c.parts)}, in holes "
                        f"{' + '.join(f'{v:g}' for v in depths.values())} mm deep: cut each to "
-                       f"{math.floor(room) - 1} mm"})
+                       f"{cut:g} mm"})
+        return replace(c, cut_mm=cut)
 
     def _hinge_wall(self, door: Draft, wall: Draft) -> bool:
         """The wall on the door's hinge side."""
@@ -809,7 +810,7 @@ def join(sized: SizedKit, config: Config, *, name: str, source: dict) -> Kit:
     for c in j.connectors:
         conns.append(Connector(id=c.id, type=c.type, parts=tuple(pid[k] for k in c.parts),
                                positions_mm=c.positions_mm, axis=c.axis, joint=c.joint,
-                               evidence=c.evidence))
+                               evidence=c.evidence, cut_mm=c.cut_mm))
     steps = _steps(sized, j, pid, labels)
     diags = [_named(d, pid, labels) for d in sized.diagnostics + j.diags]
     used = sorted({p.material for p in parts if p.material in config.materials})

@@ -112,15 +112,19 @@ class Connector:
     axis: tuple[float, float, float]  # kit frame, the direction it is inserted
     joint: str = ""  # "side-bottom" ...: the joint it belongs to
     evidence: tuple[str, ...] = ()  # why this type and this number
+    cut_mm: float | None = None  # a pin cut to this length to fit its holes (I303)
 
     @property
     def count(self) -> int:
         return len(self.positions_mm)
 
     def to_json(self) -> dict:
-        return {"id": self.id, "type": self.type, "parts": list(self.parts),
-                "positions_mm": [list(p) for p in self.positions_mm], "axis": list(self.axis),
-                "count": self.count, "joint": self.joint, "evidence": list(self.evidence)}
+        d = {"id": self.id, "type": self.type, "parts": list(self.parts),
+             "positions_mm": [list(p) for p in self.positions_mm], "axis": list(self.axis),
+             "count": self.count, "joint": self.joint, "evidence": list(self.evidence)}
+        if self.cut_mm is not None:
+            d["cut_length_mm"] = self.cut_mm
+        return d
 
 
 @dataclass(frozen=True)

@@ -88,7 +88,7 @@ class Page:
     title: str
     elements: tuple
     parts: tuple[str, ...] = ()  # part ids featured (a step page: the parts it adds)
-    hardware: tuple[tuple[str, int], ...] = ()  # (type, count) shown with counts
+    hardware: tuple[tuple, ...] = ()  # hardware pages: (type, count); steps: (type, cut, count)
     steps: tuple[int, ...] = ()  # step numbers on this page
     sheets: tuple[str, ...] = ()  # sheet ids on this page
     number: int = 0  # 1-based, set once all pages exist
@@ -424,16 +424,18 @@ def drilling_parts(kit: Kit, template: Template) -> list[Part]:
     return [p for p in kit.parts if p.holes and p.supply in template.layout.drilling_supplies]
 
 
-def step_hardware(kit: Kit, step: Step) -> list[tuple[str, int]]:
-    """(type, count) of the step's connectors, by type."""
-    counts: dict[str, int] = {}
+def step_hardware(kit: Kit, step: Step) -> list[tuple[str, float | None, int]]:
+    """(type, cut length or None, count) of the step's connectors: by type, and apart
+    those cut shorter to fit their holes (I303)."""
+    counts: dict[tuple[str, float], int] = {}
     for cid in step.connectors:
         try:
             c = kit.connector(cid)
         except KeyError:
             continue
-        counts[c.type] = counts.get(c.type, 0) + c.count
-    return sorted(counts.items())
+        key = (c.type, -1.0 if c.cut_mm is None else c.cut_mm)
+        counts[key] = counts.get(key, 0) + c.count
+    return [(typ, None if cut < 0 else cut, n) for (typ, cut), n in sorted(counts.items())]
 
 
 def page_plan(kit: Kit, template: Template) -> dict[str, int]:
@@ -1124,11 +1126,12 @@ def _step_block(ctx: _Ctx, index: int, area: Rect) -> tuple[list, Step, list]:
             Poly(_rect_pts(Rect(x, y - 1.7, 3.4, 3.4)), Style(new_st.stroke, new_st.fill, 0.4)),
             ctx.text((x + 5.2, y - 1.15), label, "body",
                      size=ctx.fit_size(label, "body", col_w - 6.5)))))
-    for i, (typ, count) in enumerate(counts):
+    for i, (typ, cut, count) in enumerate(counts):
         y = box.top - 7.5 - (i + 0.5) * line
         g = hw.glyph(typ)
         gl = _glyph_elements(ctx, g, Rect(c2, y - line * 0.36, 15.0, line * 0.72), ref=typ)
-        txt = w.step_count.format(count=count, type=typ)
+        txt = (w.step_count.format(count=count, type=typ) if cut is None else
+               w.step_count_cut.format(count=count, type=typ, length=num(cut)))
         els.append(Group("hardware", typ, (gl, ctx.text(
             (c2 + 18.0, y - 1.2), txt, "count",
             size=ctx.fit_size(txt, "count", box.right - c2 - 21.0)))))
@@ -1160,7 +1163,7 @@ def _step_block(ctx: _Ctx, index: int, area: Rect) -> tuple[list, Step, list]:
             continue
         axis = np.asarray(con.axis, dtype=float)
         axis = axis / (np.linalg.norm(axis) or 1.0)
-        half = hw.length_mm(con.type) / 2
+        half = (con.cut_mm if con.cut_mm is not None else hw.length_mm(con.type)) / 2
         off = offsets.get(con.parts[0], np.zeros(3)) if con.parts else np.zeros(3)
         for pos in con.positions_mm:
             p = np.asarray(pos, dtype=float) + off

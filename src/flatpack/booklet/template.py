@@ -203,6 +203,7 @@ class Words:
     step_hardware: str = _w()
     step_part: str = _w("label", "name")
     step_count: str = _w("count", "type")
+    step_count_cut: str = _w("count", "type", "length")
     step_no_hardware: str = _w()
     exploded_title: str = _w()
     finished_title: str = _w()
