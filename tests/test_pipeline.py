@@ -512,6 +512,26 @@ def test_the_fronts_of_a_hutch_are_its_doors_and_the_one_under_the_top_a_drawer(
 
 
 @needs_shared()
+def test_a_hutch_top_flush_with_the_sides_upper_ends_is_its_top_not_a_shelf(tmp_path):
+    # psb m771 is wound inside out; saved outwards, as most exporters write it, its hutch
+    # sides read 9 mm and reach 2 mm past the top set between them.  The top is then no
+    # hutch shelf (``enclosed``): the handles stay handles on the doors, not trims, and the
+    # kit goes together (read as a shelf too, the search ran out of steps and fell back)
+    m = trimesh.load(SHARED / "psb_m771.off", process=False)
+    path = tmp_path / "psb_m771.off"
+    trimesh.Trimesh(m.vertices, np.asarray(m.faces)[:, ::-1], process=False).export(path)
+    a = analyse(path, AnalysisOptions(furniture_type="table", up="z"))
+    assert a.parse.ok, a.parse.reason
+    prims = {p.id: p for p in a.primitives.items}
+    top = next(k for k, v in a.parse.labels.items() if v == "hutch-top")
+    sides = [prims[k] for k, v in a.parse.labels.items() if v == "hutch-side"]
+    assert len(sides) == 2 and all(s.hi_mm[2] > prims[top].hi_mm[2] for s in sides)
+    labels = sorted(a.parse.labels.values())
+    assert labels.count("handle") == 2 and labels.count("door") == 2, labels
+    assert P_TRIM not in labels, labels
+
+
+@needs_shared()
 def test_auto_tries_other_up_axes_only_when_no_type_parses_as_the_model_stands():
     # psb m904, a plant stand, parses upright as a table; lying on its side it would
     # also parse as a cabinet, which must not win

@@ -40,7 +40,7 @@ PREDICATES = {
     "spans": (3, ("axis",)), "between": (3, ("axis",)), "within": (2, ("axis",)),
     "overlaps": (2, ("axis",)), "level": (2, ("axis",)), "smaller": (2, ("axis",)),
     "on_floor": (1, ()), "off_floor": (1, ()), "at_back": (2, ()), "at_front": (2, ()),
-    "covers": (2, ("plane",)), "bounded": (1, ("symbol", "axis")),
+    "covers": (2, ("plane",)), "bounded": (1, ("symbol", "axis")), "enclosed": (1, ("symbol",)),
     "has_neighbour": (1, ("symbol", "side")), "no_neighbour": (1, ("symbol", "side")),
     "mirror": (2, ("axis",)), "long": (1, ("axis",)), "centred": (1, ("axis",)),
     "near_top": (1, ()), "tall": (1, ()), "upright": (1, ()), "flanked": (1, ("symbol", "axis")),

@@ -940,14 +940,14 @@ class Tracer:
                 got = all(any(SIDE_TEST[s](g, node, n) and self._facing(node, n, s) for n in others)
                           for s in sides)
             return got
-        if name in ("bounded", "has_neighbour", "no_neighbour"):
+        if name in ("bounded", "enclosed", "has_neighbour", "no_neighbour"):
             node = a[0]
             if node.generated:
                 return True
             sym_ok = self._sym_test(lit[0])
-            if name == "bounded":
+            if name in ("bounded", "enclosed"):
                 matched = {x.nid for x in assign.values()}
-                ax = lit[1]
+                ax = lit[1] if name == "bounded" else "x"
                 sides = {"x": ("left", "right"), "y": ("front", "back"), "z": ("below", "above")}[ax]
                 near = [n for n in self.neighbours(st, node) if n.nid not in matched and sym_ok(n)]
                 # beside it at its height (across z, at its width): a board lying on the
@@ -955,6 +955,8 @@ class Tracer:
                 k = 0 if ax == "z" else 2
 
                 def level_with(n):
+                    if name == "enclosed" and n.hi[2] <= node.hi[2] + g.tol:
+                        return False  # the wall ends at the board: the board is its top
                     if node.hi[k] - node.lo[k] < g.tol:  # a thin board: its middle
                         return n.lo[k] - 1.0 <= node.c[k] <= n.hi[k] + 1.0
                     return g.overlaps(node, n, k)
@@ -1154,7 +1156,7 @@ class Tracer:
                 "between", "within", "overlaps", "level", "smaller", "mirror", "at_back",
                 "at_front", "covers", "precedes", "touches", "reaches", "on_floor",
                 "off_floor", "near_top", "tall", "upright", "long", "centred", "low", "rail",
-                "strip", "has_neighbour", "bounded", "bridges", "under", "stands_on", "shallower"}
+                "strip", "has_neighbour", "bounded", "enclosed", "bridges", "under", "stands_on", "shallower"}
 
     def _leaf_only(self):
         """Primitives that only rules of terminals (leaf rules) can take.  Such a rule's
