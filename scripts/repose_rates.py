@@ -8,7 +8,10 @@ seven poses: as it stands, stood on file y, on -x, upside down on -z, and turned
 and 45 degrees about up; and as it stands in metres, centimetres and inches, with the
 scale left to the tool; and as a triangle soup (no vertex shared, every other face wound
 the wrong way); and standing on a ground plane (a floor quad twice its footprint, as web
-models often carry, saved y-up).  Each is parsed with the manifest's type.  Per model it prints
+models often carry, saved y-up); and wound inside out as a whole, every triangle split in
+four, its coordinates rounded to 1e-4 of its size (four decimals of a model a unit across),
+and every vertex moved at random by 5e-5 of its size (a Gaussian, seeded by the mesh's
+vertex and face counts).  Each is parsed with the manifest's type.  Per model it prints
 one JSON line (parsed, part count, the up axis found or, for a unit, the size found over
 the size as given); then, per pose, how many models parse and how many of them with the
 same part count as the model as given.
@@ -49,7 +52,9 @@ POSES = {
 }
 # the model as given, saved in another unit (the file says none): the scale is inferred
 SCALES = {"metres": 1000.0, "cm": 10.0, "inches": 25.4}
-VARIANTS = [*POSES, "soup", "ground", *SCALES]
+# the mesh as given, changed the way other exporters change it
+MESH_CHANGES = ("inside-out", "subdivided", "rounded", "jittered")
+VARIANTS = [*POSES, "soup", "ground", *SCALES, *MESH_CHANGES]
 
 
 def _variant(name: str, v: np.ndarray, f: np.ndarray):
@@ -68,7 +73,21 @@ def _variant(name: str, v: np.ndarray, f: np.ndarray):
         vv = np.concatenate([v, quad]) @ POSES["y-up"].T
         ff = np.concatenate([f, len(v) + np.array([[0, 1, 2], [0, 2, 3]])])
         return vv, ff, "mm"
-    return v / SCALES[name], f, "auto"
+    if name in SCALES:
+        return v / SCALES[name], f, "auto"
+    size = float(np.ptp(v, axis=0).max())
+    if name == "inside-out":
+        return v, f[:, ::-1], "mm"
+    if name == "subdivided":
+        import trimesh
+        vv, ff = trimesh.remesh.subdivide(v, f)
+        return vv, ff, "mm"
+    if name == "rounded":
+        q = 1e-4 * size
+        return np.round(v / q) * q, f, "mm"
+    # jittered
+    rng = np.random.default_rng(len(v) * 7919 + len(f))
+    return v + rng.normal(0.0, 5e-5 * size, v.shape), f, "mm"
 
 
 def _outcome(a) -> list:
