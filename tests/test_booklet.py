@@ -13,7 +13,15 @@ import pytest
 
 from flatpack.booklet import TemplateError, build_pages, load_template, page_plan, render_pdf, write
 from flatpack.booklet.draw import Camera, Look, Solid, hidden, paint_order
-from flatpack.booklet.model import Circle, Poly, Text, num, part_groups, step_hardware
+from flatpack.booklet.model import (
+    Circle,
+    Poly,
+    Text,
+    num,
+    part_groups,
+    step_count_text,
+    step_hardware,
+)
 from flatpack.config import load_config
 from flatpack.kitmodel import Part, Placement, Sheet, Step, rigid, translation
 from flatpack.outdir import OutDir
@@ -367,18 +375,10 @@ def check_renders_non_blank(pdf, pages, tmp_path):
         assert inked > 0.01, (page.number, page.kind, inked)
 
 
-def step_count_text(template, item):
-    """What the step box prints for one (type, cut length, count) of step_hardware."""
-    typ, cut, count = item
-    w = template.words
-    return (w.step_count.format(count=count, type=typ) if cut is None else
-            w.step_count_cut.format(count=count, type=typ, length=num(cut)))
-
-
 def check_step_pages(kit, pdf, pages, template):
     """Each step page names exactly its step's parts and its connector counts."""
     labels = [p.label for p in kit.parts]
-    all_counts = {step_count_text(template, item) for s in kit.steps
+    all_counts = {step_count_text(template.words, *item) for s in kit.steps
                   for item in step_hardware(kit, s)}
     steps = [p for p in pages if p.kind == "step"]
     assert len(steps) == len(kit.steps)
@@ -387,7 +387,7 @@ def check_step_pages(kit, pdf, pages, template):
         assert f"Step {step.n}" in text
         want = {kit.part(pid).label for pid in step.parts}
         assert labels_in(text, labels) == want, step.n
-        counts = {step_count_text(template, item) for item in step_hardware(kit, step)}
+        counts = {step_count_text(template.words, *item) for item in step_hardware(kit, step)}
         def shown(c, text=text):  # "4x dowel" is shown neither by "14x dowel" nor "4x dowel, cut"
             return re.search(rf"(?<![\d.]){re.escape(c)}(?![\w,-])", text) is not None
         for c in counts:

@@ -619,6 +619,7 @@ def test_a_dowel_in_holes_shallower_than_it_is_long_is_cut_to_them(tmp_path):
     assert short >= 4 and len(notes) == short
     # the step that fits them says so: "4x dowel-8x30, cut to 24 mm"
     from flatpack.booklet import build_pages, load_template
+    from flatpack.booklet.model import step_count_text
     template = load_template()
     steps = [page for page in build_pages(kit, template) if page.kind == "step"]
     shown = [item for page in steps for item in page.hardware if item[1] is not None]
@@ -626,7 +627,8 @@ def test_a_dowel_in_holes_shallower_than_it_is_long_is_cut_to_them(tmp_path):
     assert {length for _, length, _ in shown} == {c.cut_mm for c in kit.connectors if c.cut_mm}
     texts = {t for page in steps for t in page.texts()}
     for typ, length, n in shown:
-        assert template.words.step_count_cut.format(count=n, type=typ, length=f"{length:g}") in texts
+        assert step_count_text(template.words, typ, length, n) in texts
+        assert f"cut to {length:g} mm" in step_count_text(template.words, typ, length, n)
 
 
 def test_a_short_joint_holds_two_dowels_where_they_fit():

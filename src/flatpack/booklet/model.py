@@ -33,7 +33,7 @@ from ..kitmodel import Kit, Part, Sheet, Step
 from . import hardware as hw
 from .draw import Camera, Drawing, Look, Shading, Solid, box_half_extent, draw_solids, hidden
 from .fonts import PT_MM, Fonts
-from .template import Style, Template
+from .template import Style, Template, Words
 
 NICE_SCALES = (1, 1.5, 2, 2.5, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30, 40, 50, 60, 80, 100,
                150, 200)
@@ -427,15 +427,22 @@ def drilling_parts(kit: Kit, template: Template) -> list[Part]:
 def step_hardware(kit: Kit, step: Step) -> list[tuple[str, float | None, int]]:
     """(type, cut length or None, count) of the step's connectors: by type, and apart
     those cut shorter to fit their holes (I303)."""
-    counts: dict[tuple[str, float], int] = {}
+    counts: dict[tuple[str, float | None], int] = {}
     for cid in step.connectors:
         try:
             c = kit.connector(cid)
         except KeyError:
             continue
-        key = (c.type, -1.0 if c.cut_mm is None else c.cut_mm)
-        counts[key] = counts.get(key, 0) + c.count
-    return [(typ, None if cut < 0 else cut, n) for (typ, cut), n in sorted(counts.items())]
+        counts[(c.type, c.cut_mm)] = counts.get((c.type, c.cut_mm), 0) + c.count
+    order = sorted(counts, key=lambda k: (k[0], k[1] is not None, k[1] or 0.0))
+    return [(typ, cut, counts[(typ, cut)]) for typ, cut in order]
+
+
+def step_count_text(w: Words, typ: str, cut: float | None, count: int) -> str:
+    """A step box's hardware line: "8x dowel-8x30", or with its cut length."""
+    if cut is None:
+        return w.step_count.format(count=count, type=typ)
+    return w.step_count_cut.format(count=count, type=typ, length=num(cut))
 
 
 def page_plan(kit: Kit, template: Template) -> dict[str, int]:
@@ -1130,8 +1137,7 @@ def _step_block(ctx: _Ctx, index: int, area: Rect) -> tuple[list, Step, list]:
         y = box.top - 7.5 - (i + 0.5) * line
         g = hw.glyph(typ)
         gl = _glyph_elements(ctx, g, Rect(c2, y - line * 0.36, 15.0, line * 0.72), ref=typ)
-        txt = (w.step_count.format(count=count, type=typ) if cut is None else
-               w.step_count_cut.format(count=count, type=typ, length=num(cut)))
+        txt = step_count_text(w, typ, cut, count)
         els.append(Group("hardware", typ, (gl, ctx.text(
             (c2 + 18.0, y - 1.2), txt, "count",
             size=ctx.fit_size(txt, "count", box.right - c2 - 21.0)))))
