@@ -87,6 +87,32 @@ def crossing(a: Primitive, b: Primitive) -> tuple[int, int] | None:
     return None
 
 
+def flush_crossing(a: Primitive, b: Primitive) -> tuple[int, int, int] | None:
+    """(axis along which a runs into b, axis along which b runs through a, b's face that a
+    runs past: 0 its low face, 1 its high one) when b runs through a's thickness and a
+    reaches right across b's, flush with b's other face, or None.  A top flush with the
+    outer faces of a desk's sides and of the hutch sides standing on it: the voxels of
+    the three run together and grow one side panel through the top's end."""
+    lo = np.maximum(a.lo, b.lo)
+    hi = np.minimum(a.hi, b.hi)
+    if np.any(hi <= lo):
+        return None
+    thin_a, thin_b = _thin_axes(a), _thin_axes(b)
+    if len(thin_a) != 1 or len(thin_b) != 1:
+        return None  # two panels: a leg through a top is crossing()'s
+    for y in thin_a:  # b runs through a's thickness, along one of its long axes
+        if y in thin_b or not (b.lo[y] < a.lo[y] - 1 and b.hi[y] > a.hi[y] + 1):
+            continue
+        for x in thin_b:  # a runs across b's thickness (along a long axis of a), past one
+            if x == y or x in thin_a:  # face, flush with the other
+                continue
+            if abs(a.lo[x] - b.lo[x]) <= 1 and a.hi[x] > b.hi[x] + 1:
+                return x, y, 1
+            if abs(a.hi[x] - b.hi[x]) <= 1 and a.lo[x] < b.lo[x] - 1:
+                return x, y, 0
+    return None
+
+
 def _thin_axes(p: Primitive) -> tuple:
     """The thin axis of a panel, the two thin axes of a stick, none for a block."""
     size = np.subtract(p.hi, p.lo)

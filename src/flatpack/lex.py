@@ -35,7 +35,7 @@ from numba import njit
 from scipy import ndimage
 
 from .constants import HOLDER_FILL, LEX, LOOSE_FILL, TOL
-from .contacts import contact_pairs, crossing, split, touching
+from .contacts import contact_pairs, crossing, flush_crossing, split, touching
 from .groups import Groups
 from .records import PANEL_KIND, Primitive, Primitives, VoxelGrid
 
@@ -560,7 +560,7 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
     items = [replace(p, id=i) for i, p in enumerate(items, start=1)]
     items = peel_borrowed_layers(items, filled, integral, layer_fill)
     if planes is not None:
-        items = [refine_box(p, grid, planes) for p in items]
+        items = [_thin_board(refine_box(p, grid, planes), grid, planes) for p in items]
         items, n_framed = join_framed_panels(items, grid)
         items = [replace(p, id=i) for i, p in enumerate(items, start=1)]
     else:
@@ -1385,6 +1385,23 @@ def refine_box(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float 
     return replace(p, lo_mm=lo_mm, hi_mm=hi_mm)
 
 
+def _thin_board(p: Primitive, grid: VoxelGrid, planes: FacePlanes, share: float = 0.5) -> Primitive:
+    """A panel one voxel thick is a surface in the voxels; the mesh may show a board, its
+    two faces a millimetre or more apart and facing away from each other (a 3 mm back
+    drawn as a box), which keeps its thickness and both faces."""
+    if not p.surface_only or p.kind not in PANEL_KIND.values() or p.lo_mm is None:
+        return p
+    t = p.axis
+    lo, hi = np.array(p.lo_mm), np.array(p.hi_mm)
+    if hi[t] - lo[t] < 1.0:
+        return p
+    a, b = _inset(lo, hi, grid.pitch_mm, skip=t)
+    for pair in ((-1, 1), (1, -1)):  # or wound inside out
+        if _facing(planes, t, (lo[t], hi[t]), pair, a, b, grid.pitch_mm, share):
+            return replace(p, surface_only=False)
+    return p
+
+
 def _refined_faces(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float):
     """refine_box's faces (lo_mm, hi_mm) of a primitive's voxel box."""
     pitch = grid.pitch_mm
@@ -1817,15 +1834,25 @@ def cut_at_crossings(items: list, grid: VoxelGrid, samples, planes=None,
     pitch = grid.pitch_mm
     filled = np.asarray(grid.filled)
     out = list(items)
+    kept = set()  # flush pairs left whole: no piece of the cut rejoined its panel
+    made = {}  # the ids of pieces of flush cuts -> the axis they were cut along
     for _ in range(4 * len(out)):
-        cut_one = None
+        cut_one, flush = None, False
         for a, b in itertools.combinations(out, 2):
-            c = crossing(a, b) if a.shape == b.shape == "box" else None
-            if c is None:
+            if a.shape != b.shape or a.shape != "box":
                 continue
+            c = crossing(a, b)
             (alo, ahi), (blo, bhi) = _mm_box(a, grid, planes), _mm_box(b, grid, planes)
             rlo, rhi = np.maximum(alo, blo), np.minimum(ahi, bhi)
             if np.any(rhi <= rlo):
+                continue
+            if c is None:
+                if (a.id, b.id) in kept:
+                    continue
+                cut_one = _flush_cut(a, b, rlo, rhi, samples, pitch, through, absent)
+                if cut_one is not None:
+                    flush = True
+                    break
                 continue
             # a's faces across b's path (normal to the axis b runs through a) and b's
             ax_a, ax_b = c
@@ -1841,14 +1868,103 @@ def cut_at_crossings(items: list, grid: VoxelGrid, samples, planes=None,
             break
         keep, cut, ax = cut_one
         lo, hi = max(keep.lo[ax], cut.lo[ax]), min(keep.hi[ax], cut.hi[ax])
+        if flush:
+            # each piece keeps the voxel layer holding the board's face it stands
+            # against, so that its box is refined onto that face
+            klo, khi = _mm_box(keep, grid, planes)
+            lo = max(lo, int(np.ceil((klo[ax] - grid.origin_mm[ax]) / pitch - 1e-6)))
+            hi = min(hi, int(np.floor((khi[ax] - grid.origin_mm[ax]) / pitch + 1e-6)))
+            if hi <= lo:
+                kept.add((keep.id, cut.id) if out.index(keep) < out.index(cut) else (cut.id, keep.id))
+                continue
         pieces = []
         for q in split(cut, ax, lo, hi, max(p.id for p in out) + 1):
             q = _reboxed(q, filled, q.lo, q.hi)
             if q.hi[ax] - q.lo[ax] >= 1 and q.voxels >= LEX.min_voxels:
                 pieces.append(q)
         i = out.index(cut)
-        out[i:i + 1] = pieces
+        trial = out[:i] + pieces + out[i + 1:]
+        if flush:
+            # the box grown through the board is cut only where it took part of a panel
+            # whose rest lies beside it: a desk's side under the top, a hutch side on it.
+            # A side in one piece between shelves running to its outer face (blocks
+            # stacked in a ladder: psb m853) is the same side the mesh cuts; it stays
+            # whole, for the parser's readings
+            joined = _rejoin_pieces(trial, {q.id for q in pieces}, grid, samples, absent)
+            if len(joined) == len(trial):
+                kept.add((keep.id, cut.id) if out.index(keep) < i else (cut.id, keep.id))
+                continue
+            trial = joined
+            made.update({q.id: ax for q in pieces})
+        out = trial
+    if made and planes is not None:
+        # the pieces were grown as one box, past what butts against them (the hutch side
+        # on into the doors before it, where the desk's side below stands clear of them):
+        # each is cut back as boxes are before they are cut
+        idx = {k: made[p.id] for k, p in enumerate(out) if p.id in made}
+        boxes = [(np.array(p.lo), np.array(p.hi), None, p.voxels) for p in out]
+        for k, (lo, hi, _, _) in enumerate(trim_butt_ends(boxes, filled, grid, planes, only=idx)):
+            if k in idx and (tuple(lo) != out[k].lo or tuple(hi) != out[k].hi):
+                out[k] = _reboxed(out[k], filled, lo, hi)
     return out
+
+
+def _rejoin_pieces(items: list, ids: set, grid: VoxelGrid, samples, absent: float) -> list:
+    """A piece of a flush cut joined to the panel lying edge to edge with it in its plane,
+    as thick and as long along their common edge, with no mesh seam between them: the
+    box grown through the top took only part of a desk's side, which boxes of its own
+    cover beside it."""
+    pitch = grid.pitch_mm
+    filled = np.asarray(grid.filled)
+
+    def merged(a, b, _current):
+        if not ({a.id, b.id} & ids) or a.kind != b.kind or a.kind not in PANEL_KIND.values() \
+                or a.shape != "box" or b.shape != "box":
+            return None
+        t = a.axis
+        if b.axis != t or abs(a.lo[t] - b.lo[t]) > 1 or abs(a.hi[t] - b.hi[t]) > 1:
+            return None
+        for u in range(3):
+            w = 3 - t - u
+            if u == t or abs(a.lo[w] - b.lo[w]) > 1 or abs(a.hi[w] - b.hi[w]) > 1:
+                continue
+            if abs(a.hi[u] - b.lo[u]) <= 1:
+                at = b.lo[u]
+            elif abs(b.hi[u] - a.lo[u]) <= 1:
+                at = a.lo[u]
+            else:
+                continue
+            lo = np.minimum(grid.to_mm(a.lo), grid.to_mm(b.lo))
+            hi = np.maximum(grid.to_mm(a.hi), grid.to_mm(b.hi))
+            lo[u] = hi[u] = grid.to_mm(np.full(3, at))[u]
+            if _face_share(samples, u, lo, hi, pitch) > absent:
+                return None  # two parts meeting edge to edge
+            ids.add(a.id)
+            return _reboxed(a, filled, np.minimum(a.lo, b.lo), np.maximum(a.hi, b.hi))
+        return None
+
+    return merge_pairs(items, merged)
+
+
+def _flush_cut(a, b, rlo, rhi, samples, pitch: float, through: float, absent: float):
+    """(keep, cut, axis) where one of a and b runs through the other's thickness and the
+    other reaches across it flush with its far face (contacts.flush_crossing), and the
+    mesh shows which is whole: the faces of the one reaching across run on through the
+    common box, while the other's face that it runs past is missing there.  The outer
+    face both share is no evidence: the mesh has it either way."""
+    for p, q in ((a, b), (b, a)):
+        c = flush_crossing(p, q)
+        if c is None:
+            continue
+        ax_p, ax_q, side = c
+        p_on = _face_share(samples, ax_q, rlo, rhi, pitch)
+        plane = rhi[ax_p] if side == 1 else rlo[ax_p]
+        wlo, whi = rlo.copy(), rhi.copy()
+        wlo[ax_p] = whi[ax_p] = plane
+        q_on = _face_share(samples, ax_p, wlo, whi, pitch)
+        if p_on >= through and q_on <= absent:
+            return p, q, ax_q
+    return None
 
 
 def _panel_axis(lo, hi) -> int | None:
@@ -1860,7 +1976,7 @@ def _panel_axis(lo, hi) -> int | None:
 
 
 def trim_butt_ends(chosen, filled, grid: VoxelGrid, faces, cover: float = 0.85,
-                   through: float = 0.5, across: float = 0.75) -> list:
+                   through: float = 0.5, across: float = 0.75, only=None) -> list:
     """Cut back a box that grew into the panel it butts against.
 
     Layer growth runs a box through every filled layer, so a shelf grows on into the
@@ -1876,7 +1992,9 @@ def trim_butt_ends(chosen, filled, grid: VoxelGrid, faces, cover: float = 0.85,
     the part whose faces stop is the one cut (the top between two full-height sides; a
     side behind an overlay door).  Without a mesh only a T is cut: B runs on past the
     box on both sides of its thin axes.  When two boxes could each be cut back by the
-    other, neither is.  Lengths are voxels: the scale is never needed.
+    other, neither is.  Lengths are voxels: the scale is never needed.  ``only``: the
+    indices of the boxes that may be cut, each with an axis along which it may not (the
+    others still cut them).
     """
     pitch = grid.pitch_mm
     boxes = [(np.array(lo, dtype=np.int64), np.array(hi, dtype=np.int64)) for lo, hi, _, _ in chosen]
@@ -1922,7 +2040,13 @@ def trim_butt_ends(chosen, filled, grid: VoxelGrid, faces, cover: float = 0.85,
             hi_ = np.minimum(bhi, shi) - slo
             if np.all(hi_ > lo_):
                 mask[tuple(slice(int(a), int(b)) for a, b in zip(lo_, hi_))] = True
-        if (slab & mask).sum() < cover * n:
+        # the voxel layer at the cut is shared: it holds the face the box stands against,
+        # and the box's own end (a divider under the doors it is grown into)
+        inner = [slice(None)] * 3
+        if slab.shape[u] > 1:
+            inner[u] = slice(1, None) if side else slice(None, -1)
+        inner = tuple(inner)
+        if (slab[inner] & mask[inner]).sum() < cover * max(1, int(slab[inner].sum())):
             return None
         if faces is None:
             ok = any(all(boxes[j][0][k] < alo[k] and boxes[j][1][k] > ahi[k] for k in thin)
@@ -1935,29 +2059,41 @@ def trim_butt_ends(chosen, filled, grid: VoxelGrid, faces, cover: float = 0.85,
             near_p = refined(js[0])[0][u] if side else refined(js[-1])[1][u]
             far_p = refined(js[-1])[1][u] if side else refined(js[0])[0][u]
             sec_lo, sec_hi = _inset(rlo, rhi, 0.1 * pitch, skip=u)
+            # across the end where the box has material past the face only: a divider
+            # grown forward into the doors over its upper half ends, below them, in
+            # empty voxels that say nothing of what it butts against
+            where = (grid.to_mm(slo), slab[inner].any(axis=u))
             slab_lo, slab_hi = rlo.copy(), rhi.copy()
             if side:
                 slab_lo[u] = near_p
             else:
                 slab_hi[u] = near_p
-            ok = (not _goes_on(faces, thin, slab_lo, slab_hi, pitch, through)
-                  and _faces_across(faces, u, (near_p, far_p), sec_lo, sec_hi, pitch, across))
+            ok = (not _goes_on(faces, thin, slab_lo, slab_hi, pitch, through, (rlo, rhi))
+                  and _faces_across(faces, u, (near_p, far_p), sec_lo, sec_hi, pitch, across,
+                                    where))
+
             # the box ends in the voxel layer holding the face it stands against
             x = (near_p - grid.origin_mm[u]) / pitch
             if side:
+                if np.ceil(x - 1e-6) >= ahi[u]:
+                    return None  # it ends in that layer already (a 3 mm back's)
                 c = int(np.clip(np.ceil(x - 1e-6), c, ahi[u] - 1))
             else:
+                if np.floor(x + 1e-6) <= alo[u]:
+                    return None
                 c = int(np.clip(np.floor(x + 1e-6), alo[u] + 1, c))
         return (c, set(cutters)) if ok else None
 
     for i, (alo, ahi) in enumerate(boxes):
-        if np.any(ahi - alo < 2):
+        if only is not None and i not in only:
             continue
         thin = _thin_axes(alo, ahi)
         if not thin:
             continue
         for u in range(3):
-            if u in thin:
+            # a panel one voxel thick (a 3 mm back) is cut back along its length too: a
+            # hutch's back flush with the desk top's back edge grows down through it
+            if u in thin or ahi[u] - alo[u] < 2 or (only is not None and only[i] == u):
                 continue
             for side in (0, 1):
                 # the panels flat across this end, with the end inside them; or, when the
@@ -2029,7 +2165,7 @@ def _thin_axes(lo, hi) -> list:
 
 
 def _plane_cover(planes, u: int, plane: float, lo_mm, hi_mm, pitch: float,
-                 gap: bool = False) -> float:
+                 gap: bool = False, where=None, signs=(1, -1)) -> float:
     """Share of the rectangle [lo, hi] (across axis u) that the mesh's faces
     perpendicular to u, within 0.4 voxel of the plane u = ``plane``, cover: the faces
     are rasterised onto half-voxel cells, so that coincident faces (a groove's wall on a
@@ -2044,13 +2180,23 @@ def _plane_cover(planes, u: int, plane: float, lo_mm, hi_mm, pitch: float,
     hit = np.zeros((n[0], n[1]), dtype=bool)
     lo2 = np.array([lo_mm[o[0]], lo_mm[o[1]]])
     hi2 = np.array([hi_mm[o[0]], hi_mm[o[1]]])
-    for sign in (1, -1):
+    for sign in signs:
         f = planes.by[(u, sign)]
         rows = planes.rows_over(u, sign, plane, 0.4 * pitch, lo2, hi2, 4000)
         if len(rows):
             _raster_triangles(hit, cx, cy, f.corners, f.bmin, f.bmax, rows)
     if gap:  # a reveal narrower than a voxel (two fronts edge to edge) counts as covered
         hit = ndimage.binary_dilation(hit, structure=np.ones((3, 3), dtype=bool))
+    if where is not None:
+        corner, vox = where
+        i = np.floor((cx - corner[o[0]]) / pitch).astype(int)
+        j = np.floor((cy - corner[o[1]]) / pitch).astype(int)
+        ok_i = (i >= 0) & (i < vox.shape[0])
+        ok_j = (j >= 0) & (j < vox.shape[1])
+        sel = np.zeros(hit.shape, dtype=bool)
+        sel[np.ix_(ok_i, ok_j)] = vox[np.ix_(i[ok_i], j[ok_j])]
+        if sel.any():
+            return float(hit[sel].mean())
     return float(hit.mean())
 
 
@@ -2082,18 +2228,48 @@ def _raster_triangles(hit, cx, cy, corners, bmin, bmax, rows) -> None:  # pragma
                     hit[ia, ib] = True
 
 
-def _faces_across(faces, u: int, planes, lo_mm, hi_mm, pitch: float, share: float) -> bool:
+def _faces_across(faces, u: int, planes, lo_mm, hi_mm, pitch: float, share: float,
+                  where=None) -> bool:
     """Do mesh faces perpendicular to u lie on each of ``planes`` across ``share`` of the
-    box's section (the panel a part butts against runs on in front of its end)?"""
-    return all(_plane_cover(faces, u, x, lo_mm, hi_mm, pitch, gap=True) >= share for x in planes)
+    box's section (the panel a part butts against runs on in front of its end)?
+    ``where`` (the mm corner of a voxel block, and its voxels along the section that
+    count): the share of those only."""
+    return all(_plane_cover(faces, u, x, lo_mm, hi_mm, pitch, gap=True, where=where) >= share
+               for x in planes)
 
 
-def _goes_on(faces, thin, slo_mm, shi_mm, pitch: float, share: float) -> bool:
+def _facing(faces, a: int, planes, signs, lo_mm, hi_mm, pitch: float, share: float) -> bool:
+    """Do faces facing ``signs[i]`` cover ``share`` of the box's section on ``planes[i]``?"""
+    return all(_plane_cover(faces, a, x, lo_mm, hi_mm, pitch, signs=(sg,)) >= share
+               for x, sg in zip(planes, signs))
+
+
+def _goes_on(faces, thin, slo_mm, shi_mm, pitch: float, share: float, whole=None) -> bool:
     """Does a part carry on through the slab [slo, shi): for one of its thin axes, mesh
-    faces lie on both of its broad faces' planes across ``share`` of the slab?"""
+    faces lie on both of its broad faces' planes across ``share`` of the slab?
+
+    A board thinner than a voxel (a 3 mm back) has its two planes in one window: where
+    ``whole`` (its box) shows faces facing both ways, as a closed board has, each plane
+    must carry faces facing its own way in the slab too, so that another board's end
+    face lying in one of them does not carry it on (a hutch's back standing on the desk
+    top, flush with its back edge).  A surface (one sheet of faces: a back drawn as a
+    quad) needs its one plane, wherever the voxel box's other face was refined to."""
     for a in thin:
         lo, hi = _inset(slo_mm, shi_mm, pitch, skip=a)
-        if all(_plane_cover(faces, a, x, lo, hi, pitch) >= share for x in (slo_mm[a], shi_mm[a])):
+        planes = (slo_mm[a], shi_mm[a])
+        if shi_mm[a] - slo_mm[a] < pitch and whole is not None:
+            wlo, whi = _inset(*whole, pitch, skip=a)
+            pairs = [pair for pair in ((-1, 1), (1, -1))
+                     if _facing(faces, a, planes, pair, wlo, whi, pitch, share)]
+            if pairs:
+                if any(_facing(faces, a, planes, pair, lo, hi, pitch, share) for pair in pairs):
+                    return True
+                continue
+            sheet = [x for x in planes if _plane_cover(faces, a, x, wlo, whi, pitch) >= share]
+            if any(_plane_cover(faces, a, x, lo, hi, pitch) >= share for x in sheet):
+                return True
+            continue
+        if all(_plane_cover(faces, a, x, lo, hi, pitch) >= share for x in planes):
             return True
     return False
 
