@@ -201,6 +201,12 @@ class Geometry:
     def smaller(self, a, b, ax):
         return (a.hi[ax] - a.lo[ax]) < (b.hi[ax] - b.lo[ax])
 
+    def proud(self, a, b):
+        """a stands out before b's face by less than b is wide or tall: a handle on a
+        front, not a rail running away from it (a side apron beside a back apron)."""
+        face = min(b.hi[0] - b.lo[0], b.hi[2] - b.lo[2])
+        return a.hi[1] - a.lo[1] < max(face, self.tol)
+
     def on_floor(self, a):
         return a.lo[2] <= self.lo[2] + self.tol
 
@@ -296,6 +302,7 @@ GEOMETRIC = {
     "overlaps": lambda g, a, lit: g.overlaps(a[0], a[1], AX[lit[0]]),
     "level": lambda g, a, lit: g.level(a[0], a[1], AX[lit[0]]),
     "smaller": lambda g, a, lit: g.smaller(a[0], a[1], AX[lit[0]]),
+    "proud": lambda g, a, lit: g.proud(a[0], a[1]),
     "on_floor": lambda g, a, lit: g.on_floor(a[0]),
     "off_floor": lambda g, a, lit: not g.on_floor(a[0]),
     "near_top": lambda g, a, lit: g.near_top(a[0]),
@@ -811,7 +818,7 @@ class Tracer:
     # relations about one node and the state round it (its neighbours, the nodes above
     # it), not about the rest of a match: true or false once per state
     PER_NODE = frozenset(("bridges", "stands_on", "shallower", "under", "has_neighbour",
-                          "no_neighbour", "flanked", "unflanked"))
+                          "no_neighbour", "flanked", "unflanked", "hangs_from"))
 
     def relation(self, r, assign, st) -> bool:
         if self.relaxed and r.name not in self.MONOTONE:
@@ -885,6 +892,17 @@ class Tracer:
                 def fits(n):
                     return depth <= 0.75 * (n.hi[1] - n.lo[1])
             return any(sym_ok(n) and g.below(n, node) and fits(n)
+                       for n in self.neighbours(st, node))
+        if name == "hangs_from":
+            node = a[0]
+            if node.generated:
+                return True
+            sym_ok = self._sym_test(lit[0])
+            # a rail of the frame under a top: a third of the top's height at most (not
+            # the piece's: a hutch on a desk doubles it, psb m768, m772).  The top's upper
+            # face: the node may hold parts hung under it as trims (psb m914's posts)
+            return any(sym_ok(n) and g.below(node, n)
+                       and node.hi[2] - node.lo[2] <= (n.hi[2] - g.lo[2]) / 3
                        for n in self.neighbours(st, node))
         if name == "under":
             node = a[0]
@@ -1153,10 +1171,10 @@ class Tracer:
     # relations whose truth for a match of primitives can only be lost, never gained, as
     # other nodes are reduced (a neighbour's roles are among the roles its kind allowed)
     MONOTONE = {"below", "above", "left_of", "right_of", "front_of", "behind", "spans",
-                "between", "within", "overlaps", "level", "smaller", "mirror", "at_back",
+                "between", "within", "overlaps", "level", "smaller", "proud", "mirror", "at_back",
                 "at_front", "covers", "precedes", "touches", "reaches", "on_floor",
                 "off_floor", "near_top", "tall", "upright", "long", "centred", "low", "rail",
-                "strip", "has_neighbour", "bounded", "enclosed", "bridges", "under", "stands_on", "shallower"}
+                "strip", "has_neighbour", "bounded", "enclosed", "bridges", "under", "stands_on", "shallower", "hangs_from"}
 
     def _leaf_only(self):
         """Primitives that only rules of terminals (leaf rules) can take.  Such a rule's
