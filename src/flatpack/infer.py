@@ -296,7 +296,7 @@ def _plinth_fronts(drafts: list[Draft], handles: list[Draft], tol: float, diags:
     for d in drafts:
         if d.name not in ("door", "drawer") or d.lo[2] > floor + tol:
             continue
-        if any(_touch(h, d, 2.0) for h in handles):
+        if _handles_on(d, handles, tol):
             continue
         under = [b for b in bottoms if d.hi[2] <= b.lo[2] + tol
                  and min(d.hi[0], b.hi[0]) - max(d.lo[0], b.lo[0]) >= 0.5 * d.size[0]]
@@ -323,7 +323,7 @@ def classify_fronts(drafts: list[Draft], diags: list, tol: float = 0.0) -> None:
         if d.hinge == "open":
             continue
         share, near = _knn_front(h, w)
-        mine = [hd for hd in handles if _touch(hd, d, 2.0)]
+        mine = _handles_on(d, handles, tol)
         cue, why = 0.0, "no handle"
         if mine:
             hc = mine[0].centre
@@ -358,7 +358,7 @@ def classify_fronts(drafts: list[Draft], diags: list, tol: float = 0.0) -> None:
     for d in doors:
         if d.hinge in ("left", "right"):
             continue
-        mine = [hd for hd in handles if _touch(hd, d, 2.0)]
+        mine = _handles_on(d, handles, tol)
         rel = ((mine[0].centre[0] - d.lo[0]) / max(float(d.size[0]), 1e-6)) if mine else 0.5
         if abs(rel - 0.5) > 0.1:  # a handle in the middle says nothing of the side
             d.hinge = "right" if rel < 0.5 else "left"
@@ -510,6 +510,15 @@ def assign_materials(drafts: list[Draft], config: Config, object_type: str, diag
 
 
 # ---------------------------------------------------------------- joints and geometry
+
+def _handles_on(front: Draft, handles: list[Draft], tol: float) -> list[Draft]:
+    """The handles on a front's face: centred over it, standing before it, their backs
+    within ``tol`` of it (a knob's box, grown from its voxels, may stop a voxel short)."""
+    f_lo, f_hi = front.lo, front.hi
+    return [h for h in handles
+            if all(f_lo[k] <= h.centre[k] <= f_hi[k] for k in (0, 2))
+            and h.lo[1] < f_lo[1] and h.hi[1] >= f_lo[1] - max(tol, 2.0)]
+
 
 def _touch(a: Draft, b: Draft, tol: float) -> bool:
     return bool(np.all(a.lo <= b.hi + tol) and np.all(b.lo <= a.hi + tol))
@@ -1065,7 +1074,10 @@ def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list,
                 # trust the face on the outside of the piece; a surface-only panel is a
                 # plane the parts behind it end at, so its thickness grows outwards
                 outer_high = abs(d.hi[t] - hi_all[t]) < abs(d.lo[t] - lo_all[t])
-                if abs(d.hi[t] - hi_all[t]) > tol and abs(d.lo[t] - lo_all[t]) > tol:
+                if d.name in ("door", "drawer") and t == 1:
+                    outer_high = False  # a front faces the front (a hutch's doors stand
+                    # behind the middle of the desk's depth)
+                elif abs(d.hi[t] - hi_all[t]) > tol and abs(d.lo[t] - lo_all[t]) > tol:
                     outer_high = d.centre[t] > (lo_all[t] + hi_all[t]) / 2
                 keep = (not outer_high) if d.surface_only else outer_high
                 if d.surface_only and _stands_off(d, drafts, t, outer_high, tol):
@@ -1538,6 +1550,24 @@ def _split_draft(d: Draft, k: int, edges: list, drafts: list[Draft], joints: lis
 
 # ---------------------------------------------------------------- verification
 
+def _free_span(shelf: Draft, walls: list[Draft], tol: float = 2.0) -> float:
+    """The longest run of a shelf between the walls that carry it: its ends, and the
+    dividers standing under it or hanging it from above (a divider set on it and fixed
+    to the top over it holds its middle up too)."""
+    stops = [float(shelf.lo[0]), float(shelf.hi[0])]
+    for w in walls:
+        c = float(w.centre[0])
+        if not shelf.lo[0] < c < shelf.hi[0]:
+            continue
+        meets = (abs(float(w.hi[2]) - float(shelf.lo[2])) <= tol
+                 or abs(float(w.lo[2]) - float(shelf.hi[2])) <= tol)
+        deep = min(w.hi[1], shelf.hi[1]) - max(w.lo[1], shelf.lo[1]) >= 0.5 * shelf.size[1]
+        if meets and deep:
+            stops.append(c)
+    stops.sort()
+    return max(b - a for a, b in zip(stops, stops[1:]))
+
+
 SAG_SPAN_MM = {"particleboard": 610.0, "mdf": 610.0, "plywood": 762.0, "solid": 914.0}  # rules.md
 
 
@@ -1550,8 +1580,9 @@ def verify(drafts: list[Draft], config: Config, object_type: str, diags: list) -
                   [d.key for d in sides])
     shelves = sorted([d for d in drafts if d.name in ("shelf", "fixed-shelf", "hutch-shelf")],
                      key=lambda d: d.lo[2])
+    walls = [w for w in drafts if w.name in WALLS]
     for d in shelves:
-        span = float(d.size[0])
+        span = _free_span(d, walls)
         mat = config.materials.get(d.material)
         limit = SAG_SPAN_MM.get(mat.kind if mat else "", 610.0)
         if span > limit:
@@ -1565,6 +1596,24 @@ def verify(drafts: list[Draft], config: Config, object_type: str, diags: list) -
         _diag(diags, "W203", f"{len(tight)} shelf gap(s) under 150 mm: hard to use for books",
               [])
     for d in drafts:
+        if d.supply == "solid":
+            # solid stock comes in blanks of a length: a longer part needs longer stock or
+            # a joint along it (psb m849's 2.8 m plinth); one wider than every sheet and
+            # blank of the config, glued up or not, is no part to cut (a model a million
+            # times too large, every panel of it thicker than any sheet)
+            mat = config.materials[d.material]
+            length, width = sorted((float(v) for v in d.size), reverse=True)[:2]
+            widest = max(max(m.sheet_mm) for m in config.materials.values())
+            if width > widest + SHEET_EPS:
+                raise FabricationError(
+                    f"part {d.name} ({d.key}) is {length:.0f} x {width:.0f} mm, larger than "
+                    f"every sheet and blank of the config ({widest:.0f} mm at most)",
+                    stage="infer", details="a model of a smaller piece, or other units")
+            if length > mat.sheet_mm[0] + SHEET_EPS:
+                _diag(diags, "W205", f"{d.key} ({d.name}) is {length:.0f} mm long, longer than "
+                                     f"the {mat.sheet_mm[0]:.0f} mm {mat.name} blanks: use "
+                                     "longer stock or join it along its length", [d.key])
+            continue
         if d.supply != "sheet":
             continue
         mat = config.materials[d.material]

@@ -558,16 +558,24 @@ class Joiner:
         plate_y = wall.lo[1] + c["plate_setback_mm"]
         cid = self.new_id()
         pts = []
-        for z in zs:
-            cup = np.array([cup_x, back_y, z])
-            ok = self.sink.add(door.key, cup, np.array([0, -1.0, 0]), c["cup_diameter_mm"],
-                               c["cup_depth_mm"], cid, kind="cup")
-            for dz in (-c["plate_spacing_mm"] / 2, c["plate_spacing_mm"] / 2):
-                q = np.array([inner_x, plate_y, z + dz])
-                ok &= self.sink.add(wall.key, q, into_wall, c["plate_diameter_mm"],
-                                    c["plate_depth_mm"], cid)
-            if ok:
-                pts.append(cup)
+        # a divider carrying doors on both faces has the other door's plates behind these:
+        # the hinge moves inwards along the door, clear of them (two plate spacings: a
+        # System 32 row), as a fitter staggers them
+        step = 2 * c["plate_spacing_mm"]
+        mid = (door.lo[2] + door.hi[2]) / 2
+        for z0 in zs:
+            inward = step if z0 < mid else -step
+            for k in range(3):
+                z = z0 + k * inward
+                cup = np.array([cup_x, back_y, z])
+                specs = [(door.key, cup, np.array([0, -1.0, 0]), c["cup_diameter_mm"],
+                          c["cup_depth_mm"], cid, "cup")]
+                specs += [(wall.key, np.array([inner_x, plate_y, z + dz]), into_wall,
+                           c["plate_diameter_mm"], c["plate_depth_mm"], cid, "drill")
+                          for dz in (-c["plate_spacing_mm"] / 2, c["plate_spacing_mm"] / 2)]
+                if self.sink.add_all(specs, optional=k < 2):  # the last try says why not
+                    pts.append(cup)
+                    break
         if not pts:
             return None, []
         ev = [f"{len(pts)} hinges for a door {h:.0f} mm high (Blum chart: 2 to 5 with the height), "
@@ -615,6 +623,8 @@ class Joiner:
             self.parts[j.a].supply, self.parts[j.b].supply))
         for j in joints:
             a, b = self.parts[j.a], self.parts[j.b]
+            if b.name == "door" and a.name in WALLS:
+                a, b = b, a  # the parse may say the wall runs past the door's edge
             if a.name == "door" and b.name in WALLS:
                 if a.key in done_hinges or not self._hinge_wall(a, b):
                     continue
