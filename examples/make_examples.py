@@ -38,7 +38,8 @@ CABINET_ROLES = {
 TABLE_ROLES = {
     "tabletop": "top", "leg": "leg", "apron": "apron", "foot": "ph", "stretcher": "stretcher",
     "side": "vs", "modesty": "modesty", "shelf": "shelf", "case-side": "cw", "bottom": "shelf",
-    "back": "hd", "drawer": "hf", "handle": "knob",
+    "back": "hd", "drawer": "hf", "handle": "knob", "hutch-side": "hv", "hutch-top": "hh",
+    "hutch-shelf": "ha", "hutch-divider": "hv", "hutch-back": "hd", "door": "hf",
 }
 AXES = {"x": 0, "y": 1, "z": 2}
 
@@ -394,6 +395,93 @@ def desk_pedestal(W=1550.0, D=650.0, H=740.0, top_t=25.0, T=18.0, back_t=3.0, pe
         up="y", front="x", offset=(0.0, 0.0, 500.0), parts=tuple(parts))
 
 
+def desk_hutch(W=1200.0, D=600.0, H=1400.0, top_t=25.0, overhang=20.0, leg=50.0, apron_h=80.0,
+               apron_t=20.0, T=18.0, back_t=3.0, hutch_d=250.0, shelf_z=1050.0) -> Model:
+    """A four-leg desk with aprons, the top ``overhang`` mm over the leg frame, and a hutch
+    standing on the top at the back: two sides on the top flush with its ends, a top between them, one shelf and a divider under it
+    (two cubbies on the top and an open shelf above), a 3 mm back nailed on behind."""
+    zt = 750.0 - top_t
+    x0, y0 = W / 2 - overhang, D / 2 - overhang  # the outer faces of the legs
+    parts = [box("tabletop", "tabletop", (-W / 2, -D / 2, zt), (W / 2, D / 2, zt + top_t))]
+    for tag, (ylo, yhi) in (("front", (-y0, -y0 + leg)), ("back", (y0 - leg, y0))):
+        lg = box("leg", f"leg-{tag}-left", (-x0, ylo, 0), (-x0 + leg, yhi, zt))
+        parts += [lg, mirror_x(lg, f"leg-{tag}-right")]
+    za = (zt - apron_h, zt)
+    parts.append(box("apron", "apron-front", (-x0 + leg, -y0, za[0]),
+                     (x0 - leg, -y0 + apron_t, za[1])))
+    parts.append(box("apron", "apron-back", (-x0 + leg, y0 - apron_t, za[0]),
+                     (x0 - leg, y0, za[1])))
+    ap = box("apron", "apron-left", (-x0, -y0 + leg, za[0]), (-x0 + apron_t, y0 - leg, za[1]))
+    parts += [ap, mirror_x(ap, "apron-right")]
+    zh = zt + top_t  # the hutch stands on the top
+    y1 = D / 2 - back_t  # the hutch's back plane; the back behind it
+    yh = y1 - hutch_d
+    xi = W / 2 - T
+    side = box("hutch-side", "hutch-side-left", (-W / 2, yh, zh), (-xi, y1, H))
+    parts += [side, mirror_x(side, "hutch-side-right"),
+              box("hutch-top", "hutch-top", (-xi, yh, H - T), (xi, y1, H)),
+              box("hutch-shelf", "hutch-shelf", (-xi, yh, shelf_z), (xi, y1, shelf_z + T)),
+              box("hutch-divider", "hutch-divider", (-T / 2, yh, zh), (T / 2, y1, shelf_z)),
+              box("hutch-back", "hutch-back", (-W / 2, y1, zh), (W / 2, D / 2, H))]
+    return Model(
+        "desk-hutch", "table",
+        "four-leg desk with aprons and a hutch on the top: sides, top, a shelf over a "
+        "divider, 3 mm back",
+        ("1200 x 600 x 750 desk: HEMNES desk with 2 drawers 120x47 cm, height 750 "
+         "(ikea_products.csv), made 600 deep to take the hutch",
+         "tabletop >= 25 mm (ADILS leg, rules.md section 6); 18 mm hutch panels, 3 mm back; "
+         "the hutch's 250 mm depth is a tool choice, within bookcase depths (rules.md "
+         "section 7)"),
+        up="y", front="z", offset=(600.0, 0.0, -300.0), parts=tuple(parts))
+
+
+def desk_hutch_doors(W=1400.0, D=650.0, H=1500.0, top_t=25.0, T=18.0, back_t=3.0,
+                     hutch_d=300.0, shelf_z=1000.0, modesty_h=300.0, modesty_inset=40.0,
+                     gap=3.0, door_t=18.0, knob=30.0, knob_d=25.0) -> Model:
+    """A desk on two side panels with a modesty panel, and a hutch on the top: sides, a
+    top, a divider from the desk top up, a shelf in each half at the hutch's middle, and
+    in each cell above them a pair of overlay doors meeting at the middle of the cell, a
+    knob on each beside the meeting edges; a 3 mm back."""
+    zt = 730.0 - top_t
+    xi = W / 2 - T
+    parts = [box("tabletop", "tabletop", (-W / 2, -D / 2, zt), (W / 2, D / 2, zt + top_t))]
+    side = box("side", "side-left", (-W / 2, -D / 2, 0), (-xi, D / 2, zt))
+    parts += [side, mirror_x(side, "side-right")]
+    ym = D / 2 - modesty_inset
+    parts.append(box("modesty", "modesty", (-xi, ym - T, zt - modesty_h), (xi, ym, zt)))
+    zh = zt + top_t
+    y1 = D / 2 - back_t
+    yh = y1 - hutch_d  # the hutch's front plane; the doors hang before it
+    side = box("hutch-side", "hutch-side-left", (-W / 2, yh, zh), (-xi, y1, H))
+    parts += [side, mirror_x(side, "hutch-side-right"),
+              box("hutch-top", "hutch-top", (-xi, yh, H - T), (xi, y1, H)),
+              box("hutch-divider", "hutch-divider", (-T / 2, yh, zh), (T / 2, y1, H - T)),
+              box("hutch-back", "hutch-back", (-W / 2, y1, zh), (W / 2, D / 2, H))]
+    shelf = box("hutch-shelf", "hutch-shelf-left", (-xi, yh, shelf_z), (-T / 2, y1, shelf_z + T))
+    parts += [shelf, mirror_x(shelf, "hutch-shelf-right")]
+    yd = yh - door_t
+    zk = shelf_z + 80.0
+    xm = W / 4  # the middle of the right-hand cell
+    door = box("door", "door-right-inner", (gap / 2, yd, shelf_z + gap / 2),
+               (xm - gap / 2, yh, H - gap / 2))
+    outer = box("door", "door-right-outer", (xm + gap / 2, yd, shelf_z + gap / 2),
+                (W / 2 - gap / 2, yh, H - gap / 2))
+    kn = box("handle", "knob-right-inner", (xm - 50.0 - knob, yd - knob_d, zk), (xm - 50.0, yd, zk + knob))
+    kn_o = box("handle", "knob-right-outer", (xm + 50.0, yd - knob_d, zk), (xm + 50.0 + knob, yd, zk + knob))
+    for p, q in ((door, "door-left-inner"), (outer, "door-left-outer"), (kn, "knob-left-inner"),
+                 (kn_o, "knob-left-outer")):
+        parts += [p, mirror_x(p, q)]
+    return Model(
+        "desk-hutch-doors", "table",
+        "desk on two side panels with a modesty panel and a hutch on the top: a divider, a "
+        "shelf each side of it, four overlay doors with knobs in pairs over them, 3 mm back",
+        ("1400 x 650 x 730 desk: MALM desk 140x65 cm, height 730 (ikea_products.csv)",
+         "tabletop >= 25 mm (ADILS leg, rules.md section 6); 18 mm panels and doors, 3 mm "
+         "back, 3 mm reveals as the other examples; the hutch's 300 mm depth is a tool "
+         "choice, within bookcase depths (rules.md section 7)"),
+        up="z", front="-y", offset=(0.0, 0.0, 0.0), parts=tuple(parts))
+
+
 def wardrobe(W=1000.0, D=580.0, H=2010.0, T=18.0, base=60.0, back_t=3.0, shelf_gap=280.0,
              rail_d=30.0, rail_drop=60.0, gap=3.0, handle_l=196.0, handle_w=12.0,
              handle_d=30.0) -> Model:
@@ -436,7 +524,8 @@ def wardrobe(W=1000.0, D=580.0, H=2010.0, T=18.0, base=60.0, back_t=3.0, shelf_g
 
 def models() -> list[Model]:
     return [alve(), billy(), cabinet_wheels(), table_4legs(), trestle_table(), desk_panels(),
-            wardrobe(), desk_pedestal(), bookcase_niche(), room_divider()]
+            wardrobe(), desk_pedestal(), bookcase_niche(), room_divider(), desk_hutch(),
+            desk_hutch_doors()]
 
 
 # ---------------------------------------------------------------------------- frames

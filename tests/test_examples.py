@@ -12,7 +12,7 @@ import trimesh
 from conftest import EXAMPLES, example_generator
 
 NAMES = ["alve", "billy", "cabinet-wheels", "table-4legs", "trestle-table", "desk-panels", "wardrobe",
-         "desk-pedestal", "bookcase-niche", "room-divider"]
+         "desk-pedestal", "bookcase-niche", "room-divider", "desk-hutch", "desk-hutch-doors"]
 ROLES = {
     "cabinet": {"side": "v", "top": "ht", "bottom": "hb", "shelf": "ha", "fixed-shelf": "ha",
                 "divider": "v",
@@ -21,7 +21,9 @@ ROLES = {
                 "back-rail": "srail"},
     "table": {"tabletop": "top", "leg": "leg", "apron": "apron", "foot": "ph",
               "stretcher": "stretcher", "side": "vs", "modesty": "modesty", "shelf": "shelf",
-              "case-side": "cw", "bottom": "shelf", "back": "hd", "drawer": "hf", "handle": "knob"},
+              "case-side": "cw", "bottom": "shelf", "back": "hd", "drawer": "hf", "handle": "knob",
+              "hutch-side": "hv", "hutch-top": "hh", "hutch-shelf": "ha", "hutch-divider": "hv",
+              "hutch-back": "hd", "door": "hf"},
 }
 TOL_MM = 1e-3
 CONTACT_MM = 0.1

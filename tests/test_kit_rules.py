@@ -16,7 +16,8 @@ from flatpack.solve import AxisSystem, BoxSystem
 from flatpack.verify import check
 
 PARSING_EXAMPLES = ["alve", "billy", "cabinet-wheels", "desk-panels", "table-4legs", "trestle-table",
-                    "wardrobe", "desk-pedestal", "bookcase-niche", "room-divider"]
+                    "wardrobe", "desk-pedestal", "bookcase-niche", "room-divider", "desk-hutch",
+                    "desk-hutch-doors"]
 
 
 def _match(kit, truth):
@@ -640,3 +641,21 @@ def test_a_short_joint_holds_two_dowels_where_they_fit():
     assert spread(0.0, 60.0, 32.0, 152.4, 2) == [30.0]  # no pin size: as before
     assert spread(0.0, 60.0, 32.0, 152.4, 1, 8.0) == [30.0]
     assert len(spread(0.0, 600.0, 32.0, 152.4, 2, 8.0)) == 4  # long joints as before
+
+
+def test_a_shelf_spans_from_wall_to_wall_not_end_to_end():
+    from flatpack.infer import WALLS, _free_span
+    # a 1164 mm hutch shelf over a divider at its middle (examples/desk-hutch.obj): two
+    # spans of 573 mm, under particleboard's 610; a divider standing clear of it, or one
+    # only at its front edge, carries none of it
+    shelf = _draft("p3", "hutch-shelf", (-582, 47, 1050), (582, 297, 1068), 2)
+    under = _draft("p13", "hutch-divider", (-9, 47, 750), (9, 297, 1050), 0)
+    assert "hutch-divider" in WALLS
+    assert _free_span(shelf, [under]) == pytest.approx(582.0)
+    apart = _draft("p13", "hutch-divider", (-9, 47, 750), (9, 297, 1000), 0)
+    assert _free_span(shelf, [apart]) == pytest.approx(1164.0)
+    edge = _draft("p13", "hutch-divider", (-9, 47, 750), (9, 80, 1050), 0)
+    assert _free_span(shelf, [edge]) == pytest.approx(1164.0)
+    over = _draft("p14", "hutch-divider", (291, 47, 1068), (309, 297, 1382), 0)
+    assert _free_span(shelf, [under, over]) == pytest.approx(582.0)
+    assert _free_span(shelf, [over]) == pytest.approx(882.0)
