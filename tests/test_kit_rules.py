@@ -659,3 +659,23 @@ def test_a_shelf_spans_from_wall_to_wall_not_end_to_end():
     over = _draft("p14", "hutch-divider", (291, 47, 1068), (309, 297, 1382), 0)
     assert _free_span(shelf, [under, over]) == pytest.approx(582.0)
     assert _free_span(shelf, [over]) == pytest.approx(882.0)
+
+
+@pytest.mark.parametrize("height", [293.0, 497.0])
+def test_doors_on_both_faces_of_a_divider_stagger_their_hinges(height):
+    # examples/desk-hutch-doors.obj: two doors meet over a hutch divider, each hinged on
+    # one of its faces; the second door's plates landed on the first's and it was left
+    # unhinged (exit 5).  At 0.58 of its size (as its mm file is read without units) the
+    # doors are 293 mm high: two plate spacings inwards crossed the other hinge's plates
+    from flatpack.infer import Joint
+    div = _draft("p1", "hutch-divider", (-9, 20, 400), (9, 320, 420 + height), 0)
+    left = _draft("p2", "door", (-200, 2, 410), (-1, 20, 410 + height), 1)
+    right = _draft("p3", "door", (1, 2, 410), (200, 20, 410 + height), 1)
+    left.hinge, right.hinge = "right", "left"
+    j = _joined([div, left, right], [Joint("p2", "p1", 0, 1, "default"),
+                                     Joint("p1", "p3", 0, 1, "geometry")])
+    assert not j.sink.problems, j.sink.problems
+    hinged = [c for c in j.connectors if c.type.startswith("hinge")]
+    assert sorted(c.parts for c in hinged) == [("p1", "p2"), ("p1", "p3")]
+    plates = j.sink.holes["p1"]
+    assert len(plates) == 8 and len({h.face for h in plates}) == 2  # 2 x 2 plates a face

@@ -559,13 +559,15 @@ class Joiner:
         cid = self.new_id()
         pts = []
         # a divider carrying doors on both faces has the other door's plates behind these:
-        # the hinge moves inwards along the door, clear of them (two plate spacings: a
-        # System 32 row), as a fitter staggers them
-        step = 2 * c["plate_spacing_mm"]
+        # the hinge moves inwards along the door, a quarter plate spacing at a time, until
+        # its plates clear them, as a fitter staggers them (no nearer the middle than a
+        # plate spacing: the door's hinges stay apart)
+        step = c["plate_spacing_mm"] / 4
         mid = (door.lo[2] + door.hi[2]) / 2
         for z0 in zs:
             inward = step if z0 < mid else -step
-            for k in range(3):
+            tries = max(1, int((abs(mid - z0) - c["plate_spacing_mm"]) // step) + 1)
+            for k in range(tries):
                 z = z0 + k * inward
                 cup = np.array([cup_x, back_y, z])
                 specs = [(door.key, cup, np.array([0, -1.0, 0]), c["cup_diameter_mm"],
@@ -573,7 +575,7 @@ class Joiner:
                 specs += [(wall.key, np.array([inner_x, plate_y, z + dz]), into_wall,
                            c["plate_diameter_mm"], c["plate_depth_mm"], cid, "drill")
                           for dz in (-c["plate_spacing_mm"] / 2, c["plate_spacing_mm"] / 2)]
-                if self.sink.add_all(specs, optional=k < 2):  # the last try says why not
+                if self.sink.add_all(specs, optional=k < tries - 1):  # the last says why not
                     pts.append(cup)
                     break
         if not pts:
