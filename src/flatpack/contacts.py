@@ -98,18 +98,17 @@ def flush_crossing(a: Primitive, b: Primitive) -> tuple[int, int, int] | None:
     if np.any(hi <= lo):
         return None
     thin_a, thin_b = _thin_axes(a), _thin_axes(b)
-    if len(thin_a) != 1 or len(thin_b) != 1:
-        return None  # two panels: a leg through a top is crossing()'s
-    for y in thin_a:  # b runs through a's thickness, along one of its long axes
-        if y in thin_b or not (b.lo[y] < a.lo[y] - 1 and b.hi[y] > a.hi[y] + 1):
-            continue
-        for x in thin_b:  # a runs across b's thickness (along a long axis of a), past one
-            if x == y or x in thin_a:  # face, flush with the other
-                continue
-            if abs(a.lo[x] - b.lo[x]) <= 1 and a.hi[x] > b.hi[x] + 1:
-                return x, y, 1
-            if abs(a.hi[x] - b.hi[x]) <= 1 and a.lo[x] < b.lo[x] - 1:
-                return x, y, 0
+    if len(thin_a) != 1 or len(thin_b) != 1 or thin_a == thin_b:
+        return None  # two panels at right angles: a leg through a top is crossing()'s
+    (y,), (x,) = thin_a, thin_b
+    # b runs through a's thickness (along one of b's long axes); a runs across b's
+    # thickness (along one of its own), past one of b's faces and flush with the other
+    if not (b.lo[y] < a.lo[y] - 1 and b.hi[y] > a.hi[y] + 1):
+        return None
+    if abs(a.lo[x] - b.lo[x]) <= 1 and a.hi[x] > b.hi[x] + 1:
+        return x, y, 1
+    if abs(a.hi[x] - b.hi[x]) <= 1 and a.lo[x] < b.lo[x] - 1:
+        return x, y, 0
     return None
 
 

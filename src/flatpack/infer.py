@@ -1581,6 +1581,7 @@ def verify(drafts: list[Draft], config: Config, object_type: str, diags: list) -
     shelves = sorted([d for d in drafts if d.name in ("shelf", "fixed-shelf", "hutch-shelf")],
                      key=lambda d: d.lo[2])
     walls = [w for w in drafts if w.name in WALLS]
+    widest = max(max(m.sheet_mm) for m in config.materials.values())  # any stock at all
     for d in shelves:
         span = _free_span(d, walls)
         mat = config.materials.get(d.material)
@@ -1603,7 +1604,6 @@ def verify(drafts: list[Draft], config: Config, object_type: str, diags: list) -
             # times too large, every panel of it thicker than any sheet)
             mat = config.materials[d.material]
             length, width = sorted((float(v) for v in d.size), reverse=True)[:2]
-            widest = max(max(m.sheet_mm) for m in config.materials.values())
             if width > widest + SHEET_EPS:
                 raise FabricationError(
                     f"part {d.name} ({d.key}) is {length:.0f} x {width:.0f} mm, larger than "

@@ -1847,7 +1847,7 @@ def cut_at_crossings(items: list, grid: VoxelGrid, samples, planes=None,
             if np.any(rhi <= rlo):
                 continue
             if c is None:
-                if (a.id, b.id) in kept:
+                if frozenset((a.id, b.id)) in kept:
                     continue
                 cut_one = _flush_cut(a, b, rlo, rhi, samples, pitch, through, absent)
                 if cut_one is not None:
@@ -1875,7 +1875,7 @@ def cut_at_crossings(items: list, grid: VoxelGrid, samples, planes=None,
             lo = max(lo, int(np.ceil((klo[ax] - grid.origin_mm[ax]) / pitch - 1e-6)))
             hi = min(hi, int(np.floor((khi[ax] - grid.origin_mm[ax]) / pitch + 1e-6)))
             if hi <= lo:
-                kept.add((keep.id, cut.id) if out.index(keep) < out.index(cut) else (cut.id, keep.id))
+                kept.add(frozenset((keep.id, cut.id)))
                 continue
         pieces = []
         for q in split(cut, ax, lo, hi, max(p.id for p in out) + 1):
@@ -1892,7 +1892,7 @@ def cut_at_crossings(items: list, grid: VoxelGrid, samples, planes=None,
             # whole, for the parser's readings
             joined = _rejoin_pieces(trial, {q.id for q in pieces}, grid, samples, absent)
             if len(joined) == len(trial):
-                kept.add((keep.id, cut.id) if out.index(keep) < i else (cut.id, keep.id))
+                kept.add(frozenset((keep.id, cut.id)))
                 continue
             trial = joined
             made.update({q.id: ax for q in pieces})
@@ -2071,7 +2071,6 @@ def trim_butt_ends(chosen, filled, grid: VoxelGrid, faces, cover: float = 0.85,
             ok = (not _goes_on(faces, thin, slab_lo, slab_hi, pitch, through, (rlo, rhi))
                   and _faces_across(faces, u, (near_p, far_p), sec_lo, sec_hi, pitch, across,
                                     where))
-
             # the box ends in the voxel layer holding the face it stands against
             x = (near_p - grid.origin_mm[u]) / pitch
             if side:
