@@ -482,6 +482,37 @@ def desk_hutch_doors(W=1400.0, D=650.0, H=1500.0, top_t=25.0, T=18.0, back_t=3.0
         up="z", front="-y", offset=(0.0, 0.0, 0.0), parts=tuple(parts))
 
 
+def desk_pedestal_hutch(hutch_h=1500.0, T=18.0, back_t=3.0, hutch_d=280.0,
+                        shelf_z=1100.0) -> Model:
+    """The pedestal desk with a hutch on its top: sides flush with the desk's ends, a top
+    between them, a shelf across, two dividers from the desk top up to the shelf, and a
+    3 mm back over the hutch's back edges, flush with the desk top's back edge and in one
+    plane with the pedestal's back below it."""
+    base = desk_pedestal()
+    parts = list(base.parts)
+    top = next(p for p in parts if p.name == "tabletop")
+    W = top.hi[0] - top.lo[0]
+    zh, yb = top.hi[2], top.hi[1]
+    y1 = yb - back_t
+    yh = y1 - hutch_d
+    xi = W / 2 - T
+    side = box("hutch-side", "hutch-side-left", (-W / 2, yh, zh), (-xi, y1, hutch_h))
+    parts += [side, mirror_x(side, "hutch-side-right"),
+              box("hutch-top", "hutch-top", (-xi, yh, hutch_h - T), (xi, y1, hutch_h)),
+              box("hutch-shelf", "hutch-shelf", (-xi, yh, shelf_z), (xi, y1, shelf_z + T))]
+    div = box("hutch-divider", "hutch-divider-left", (-W / 6 - T / 2, yh, zh),
+              (-W / 6 + T / 2, y1, shelf_z))
+    parts += [div, mirror_x(div, "hutch-divider-right"),
+              box("hutch-back", "hutch-back", (-W / 2, y1, zh), (W / 2, yb, hutch_h))]
+    return Model(
+        "desk-pedestal-hutch", "table",
+        "the pedestal desk with an open hutch: a shelf over two dividers, a 3 mm back in one "
+        "plane with the pedestal's back",
+        base.sources + ("the hutch's 280 mm depth and 1500 mm height are tool choices, "
+                        "within bookcase depths (rules.md section 7)",),
+        up="z", front="x", offset=(200.0, -100.0, 0.0), parts=tuple(parts))
+
+
 def wardrobe(W=1000.0, D=580.0, H=2010.0, T=18.0, base=60.0, back_t=3.0, shelf_gap=280.0,
              rail_d=30.0, rail_drop=60.0, gap=3.0, handle_l=196.0, handle_w=12.0,
              handle_d=30.0) -> Model:
@@ -525,7 +556,7 @@ def wardrobe(W=1000.0, D=580.0, H=2010.0, T=18.0, base=60.0, back_t=3.0, shelf_g
 def models() -> list[Model]:
     return [alve(), billy(), cabinet_wheels(), table_4legs(), trestle_table(), desk_panels(),
             wardrobe(), desk_pedestal(), bookcase_niche(), room_divider(), desk_hutch(),
-            desk_hutch_doors()]
+            desk_hutch_doors(), desk_pedestal_hutch()]
 
 
 # ---------------------------------------------------------------------------- frames

@@ -12,7 +12,8 @@ import trimesh
 from conftest import EXAMPLES, example_generator
 
 NAMES = ["alve", "billy", "cabinet-wheels", "table-4legs", "trestle-table", "desk-panels", "wardrobe",
-         "desk-pedestal", "bookcase-niche", "room-divider", "desk-hutch", "desk-hutch-doors"]
+         "desk-pedestal", "bookcase-niche", "room-divider", "desk-hutch", "desk-hutch-doors",
+         "desk-pedestal-hutch"]
 ROLES = {
     "cabinet": {"side": "v", "top": "ht", "bottom": "hb", "shelf": "ha", "fixed-shelf": "ha",
                 "divider": "v",

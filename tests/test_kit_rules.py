@@ -17,7 +17,7 @@ from flatpack.verify import check
 
 PARSING_EXAMPLES = ["alve", "billy", "cabinet-wheels", "desk-panels", "table-4legs", "trestle-table",
                     "wardrobe", "desk-pedestal", "bookcase-niche", "room-divider", "desk-hutch",
-                    "desk-hutch-doors"]
+                    "desk-hutch-doors", "desk-pedestal-hutch"]
 
 
 def _match(kit, truth):

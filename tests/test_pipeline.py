@@ -254,6 +254,27 @@ def test_corner_posts_with_the_pedestal_sides_and_back_let_into_them_stay_posts(
             (x, y), [(p.kind, p.lo_mm, p.hi_mm, p.fill) for p in prims.items])
 
 
+def test_a_hutch_back_in_one_plane_with_the_pedestal_back_keeps_above_the_top():
+    # examples/desk-pedestal-hutch.obj: the hutch's 3 mm back and the pedestal's stand in
+    # one plane, flush with the top's back edge.  A seed of the hutch back grows down
+    # through the top's edge into the pedestal's back (mostly filled under the seed), then
+    # sideways over the longer box: an L across the knee space, where nothing is
+    a = analyse(EXAMPLES / "desk-pedestal-hutch.obj", AnalysisOptions(
+        furniture_type="table", up="z", front="x", units="mm"), structural=False)
+    prims = a.primitives
+    top = max((p for p in prims.items if p.kind == "h"), key=lambda p: p.voxels)
+    y_back = max(p.hi_mm[1] for p in prims.items)
+    backs = [p for p in prims.items if p.kind == "f" and p.hi_mm[1] > y_back - 2
+             and p.hi_mm[1] - p.lo_mm[1] < 10]
+    hutch = [p for p in backs if p.lo_mm[2] > top.lo_mm[2]]
+    below = [p for p in backs if p.lo_mm[2] < top.lo_mm[2]]
+    assert len(hutch) == 1 and len(below) == 1, [(p.lo_mm, p.hi_mm) for p in backs]
+    assert abs(hutch[0].lo_mm[2] - top.hi_mm[2]) < 2, (hutch[0].lo_mm, top.hi_mm)
+    # the pedestal's back, 420 mm wide, under the top only
+    ped = below[0]
+    assert ped.hi_mm[0] - ped.lo_mm[0] < 450 and ped.hi_mm[2] <= top.hi_mm[2] + 1
+
+
 def test_a_leg_does_not_run_on_up_the_side_through_the_bottom_it_carries():
     from flatpack.lex import lex
     # a cabinet on four legs whose back legs sit right under the sides' back edges and the

@@ -275,12 +275,17 @@ def grow_boxes(integral: Integral, lo: np.ndarray, hi: np.ndarray, thin_axis: np
 
     lo, hi : (k, 3) int; thin_axis : (k,) int (-1: none); thin_max : (k,) int, the
     largest size allowed along the thin axis.  Returns the grown (lo, hi).  Each box
-    grows on its own (a compiled loop per box), its six faces in turn, until none moves.
+    grows on its own (a compiled loop per box), its six faces in turn, until none moves;
+    then a panel's box gives back the layers that the rest of its growth left thinly
+    filled (``_settle``).
     """
-    lo = np.array(lo, dtype=np.int64)
-    hi = np.array(hi, dtype=np.int64)
+    seed_lo = np.array(lo, dtype=np.int64)
+    seed_hi = np.array(hi, dtype=np.int64)
+    lo, hi = seed_lo.copy(), seed_hi.copy()
     _grow(integral.s, lo, hi, np.asarray(thin_axis, dtype=np.int64),
           np.asarray(thin_max, dtype=np.int64), float(layer_fill), int(max_iter))
+    _settle(integral.s, lo, hi, seed_lo, seed_hi, np.asarray(thin_axis, dtype=np.int64),
+            float(layer_fill))
     return lo, hi
 
 
@@ -330,6 +335,46 @@ def _grow(s, lo, hi, thin_axis, thin_max, layer_fill, max_iter):  # pragma: no c
                         lo[b, axis] -= 1
             if not changed:
                 break
+
+
+@njit(cache=True, nogil=True)
+def _settle(s, lo, hi, seed_lo, seed_hi, thin_axis, layer_fill):  # pragma: no cover
+    """Take back a panel's grown layers (never its seed's) that are not ``layer_fill``
+    filled across the box as it ended, the emptiest face first.  Growth along one axis,
+    then along another over the longer box, can take an L of two parts: a hutch's back
+    grown down through the top's back edge into the back of the pedestal under it, then
+    across the desk's whole width over that strip.  Emptiest first: a top grown out to
+    its thin rim and then down through its aprons loses the aprons' layers, not its rim.
+    Sticks are left to ``peel_borrowed_layers``."""
+    for b in range(lo.shape[0]):
+        if thin_axis[b] < 0:
+            continue
+        while True:
+            worst, w_axis, w_side = layer_fill, -1, 0
+            for axis in range(3):
+                for side in range(2):
+                    if side:
+                        if hi[b, axis] <= seed_hi[b, axis]:
+                            continue
+                        l0, l1 = hi[b, axis] - 1, hi[b, axis]
+                    else:
+                        if lo[b, axis] >= seed_lo[b, axis]:
+                            continue
+                        l0, l1 = lo[b, axis], lo[b, axis] + 1
+                    blo = [lo[b, 0], lo[b, 1], lo[b, 2]]
+                    bhi = [hi[b, 0], hi[b, 1], hi[b, 2]]
+                    blo[axis], bhi[axis] = l0, l1
+                    area = (bhi[0] - blo[0]) * (bhi[1] - blo[1]) * (bhi[2] - blo[2])
+                    cnt = _layer_count(s, blo[0], blo[1], blo[2], bhi[0], bhi[1], bhi[2])
+                    share = cnt / max(1, area)
+                    if share < worst:
+                        worst, w_axis, w_side = share, axis, side
+            if w_axis < 0:
+                break
+            if w_side:
+                hi[b, w_axis] -= 1
+            else:
+                lo[b, w_axis] += 1
 
 
 PEELED_KINDS = ("leg", "pole")  # sticks: a panel's or block's layers are left as they are
