@@ -701,7 +701,8 @@ def orient(mesh: MeshInput, options: OrientOptions = OrientOptions()) -> PlacedM
     ext_kit = used_kit.max(0) - used_kit.min(0)  # W, D, H in file units
 
     # 3. scale
-    scale, source, units, sev, type_hint = _scale(mesh, options, ext_kit, notes)
+    scale, source, units, sev, type_hint = _scale(mesh, options, ext_kit, notes,
+                                                  front_height(used_kit))
     evidence += sev
     lo, hi = used_kit.min(0), used_kit.max(0)
     centre = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
@@ -743,8 +744,18 @@ def _file_axis(frame, ax_sign):
     return a, int(np.sign(d[a]))
 
 
-def _scale(mesh, options, ext_kit, notes):
-    """(mm per unit, source, units, evidence, furniture type used)."""
+def front_height(pts: np.ndarray, share: float = 0.2) -> float:
+    """The height of the piece over the front ``share`` of its depth (kit axes: the front
+    at -y): a desk's working top where a hutch stands behind it, else the height."""
+    y0, y1 = float(pts[:, 1].min()), float(pts[:, 1].max())
+    near = pts[:, 1] <= y0 + share * (y1 - y0)
+    return float(pts[near, 2].max() - pts[:, 2].min())
+
+
+def _scale(mesh, options, ext_kit, notes, front_h: float | None = None):
+    """(mm per unit, source, units, evidence, furniture type used).  A table whose front
+    stands lower than its back by more than STEP_SHARE of its height (a desk's top before
+    its hutch) is sized by that working top: real tables' heights are their tops'."""
     ftype = options.furniture_type
     if options.size_mm is not None:
         target = np.asarray(options.size_mm, float)
@@ -764,10 +775,16 @@ def _scale(mesh, options, ext_kit, notes):
         if units not in UNIT_MM:
             raise UsageError(f"--units {units!r}: use one of auto, mm, cm, m, in")
         return UNIT_MM[units], "units", units, [f"file unit {units}"], ftype
-    s, ev, type_hint = infer_scale(ext_kit, ftype)
+    dims = np.array(ext_kit, dtype=float)
+    stepped = ftype == "table" and front_h is not None and front_h < (1 - STEP_SHARE) * dims[2]
+    if stepped:
+        dims[2] = front_h
+    s, ev, type_hint = infer_scale(dims, ftype)
+    if stepped:
+        ev.insert(0, f"sized by its working top at the front ({front_h / ext_kit[2]:.2f} of the "
+                     "height): the tall part behind it is a hutch")
     lo, hi = catalog.size_range(type_hint)
     # the size must lie inside the range of real products of the type, axis by axis
-    dims = np.array(ext_kit, dtype=float)
     if type_hint == "table":
         dims[:2] = sorted(dims[:2], reverse=True)
     s_min = float(np.max(lo / dims))
@@ -782,7 +799,7 @@ def _scale(mesh, options, ext_kit, notes):
         notes.append(f"no real {type_hint} has these proportions; the scale keeps the size "
                      "as close to the range of real products as it can")
     for unit, mm in UNIT_MM.items():
-        size = ext_kit * mm
+        size = np.array([ext_kit[0], ext_kit[1], dims[2]]) * mm
         if type_hint == "table":
             size = np.array([max(size[0], size[1]), min(size[0], size[1]), size[2]])
         in_range = bool(np.all(size >= lo) and np.all(size <= hi))
