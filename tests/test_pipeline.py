@@ -14,7 +14,7 @@ import trimesh
 from conftest import EXAMPLES, SHARED, example_generator, manifest, needs_shared
 from flatpack import catalog
 from flatpack.mesh_io import load_mesh
-from flatpack.orient import OrientOptions, orient
+from flatpack.orient import STEP_SHARE, OrientOptions, front_height, orient
 from flatpack.parse import TRIM as P_TRIM
 from flatpack.pipeline import AnalysisOptions, analyse
 from flatpack.records import MeshInput, PlacedMesh, frozen_array
@@ -89,10 +89,14 @@ def test_billy_height_and_scales_inside_real_products():
         w, d, h = p.extents_mm
         if row["type"] == "table":
             w, d = max(w, d), min(w, d)
+            # a desk is sized by its working top, a hutch standing behind it
+            front = front_height(np.asarray(p.vertices_mm)[np.unique(m.faces)])
+            if front < (1 - STEP_SHARE) * h:
+                h = front
         size = np.array([w, d, h])
         # proportions no real product of the type has cannot fit the range on every axis:
         # then the scale splits the difference, the worst axis as little out as possible
-        e = np.array(p.extents_mm, float) / p.scale_mm_per_unit
+        e = np.array([w, d, h], float) / p.scale_mm_per_unit
         if row["type"] == "table":
             e[:2] = sorted(e[:2], reverse=True)
         s_min, s_max = np.max(lo / e), np.min(hi / e)
@@ -100,6 +104,18 @@ def test_billy_height_and_scales_inside_real_products():
             assert np.all(size >= lo * 0.999) and np.all(size <= hi * 1.001), (row["file"], size)
         else:
             assert abs(p.scale_mm_per_unit - np.sqrt(s_min * s_max)) <= 0.01 * p.scale_mm_per_unit
+
+
+@pytest.mark.parametrize("name, up", [("desk-hutch-doors.obj", "z"), ("desk-hutch.obj", "y")])
+def test_desk_with_hutch_sized_by_its_working_top(name, up):
+    # drawn in mm and read without --units: the hutch doubles the height, and a table
+    # of that height has other proportions; the working top at the front is a desk's
+    m = load_mesh(EXAMPLES / name)
+    p = orient(m, OrientOptions(furniture_type="table", up=up))
+    assert p.scale_mm_per_unit == 1.0, p.scale_evidence
+    assert any("working top" in e for e in p.scale_evidence)
+    flat = orient(load_mesh(EXAMPLES / "table-4legs.obj"), OrientOptions(furniture_type="table"))
+    assert not any("working top" in e for e in flat.scale_evidence)
 
 
 @needs_shared()
@@ -477,7 +493,8 @@ def test_a_desk_lying_on_its_side_is_stood_on_the_axis_that_parses():
     for ftype in ("table", "auto"):
         a = analyse(SHARED / "psb_m771.off", AnalysisOptions(furniture_type=ftype))
         assert a.parse.ok and a.parse.furniture_type == "table", a.parse.reason
-        assert a.placed.extents_mm[2] == pytest.approx(950, rel=0.05)  # the hutch stands up
+        w, d, h = a.placed.extents_mm
+        assert h / max(w, d) == pytest.approx(950 / 740, rel=0.05)  # the hutch stands up
         assert any("next best guess" in e for e in a.placed.scale_evidence)
 
 
@@ -1107,10 +1124,11 @@ def test_framed_doors_sharing_a_stile_and_resting_on_a_shelf_lex_as_one_panel_ea
     # is in one piece with the shelf it closes onto.  Each door is still one front.
     a = analyse(SHARED / "psb_m770.off", AnalysisOptions(furniture_type="table"),
                 structural=False)
-    doors = sorted((round(p.lo_mm[0]), round(p.hi_mm[0] - p.lo_mm[0]), round(p.hi_mm[2] - p.lo_mm[2]))
-                   for p in a.primitives.items
-                   if p.kind == "f" and p.lo_mm[2] > 700 and p.hi_mm[2] - p.lo_mm[2] > 150
-                   and p.hi_mm[1] < 20)
+    k = 1000.0 / a.placed.scale_mm_per_unit  # the sizes below are the file's, read as metres
+    boxes = [(p, np.array(p.lo_mm) * k, np.array(p.hi_mm) * k) for p in a.primitives.items]
+    doors = sorted((round(lo[0]), round(hi[0] - lo[0]), round(hi[2] - lo[2]))
+                   for p, lo, hi in boxes
+                   if p.kind == "f" and lo[2] > 700 and hi[2] - lo[2] > 150 and hi[1] < 20)
     assert len(doors) == 4, doors
     assert all(150 < w < 180 and 190 < h < 210 for _, w, h in doors), doors
     # side by side across the width, the shared stile split between its two doors
