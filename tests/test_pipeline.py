@@ -106,6 +106,17 @@ def test_billy_height_and_scales_inside_real_products():
             assert abs(p.scale_mm_per_unit - np.sqrt(s_min * s_max)) <= 0.01 * p.scale_mm_per_unit
 
 
+@pytest.mark.parametrize("name, up, front", [("desk-hutch-doors.obj", "z", "-y"),
+                                             ("desk-hutch.obj", "y", "z"),
+                                             ("desk-pedestal-hutch.obj", "z", "x")])
+def test_a_desk_with_a_hutch_stands_up_at_the_first_guess(name, up, front):
+    # seen from above, only the hutch's top lies at the top, and the desk lying on its back
+    # shows a flat back, covered all over: the desk top a step below the hutch's covers
+    # the rest, on a level of its own
+    p = orient(load_mesh(EXAMPLES / name), OrientOptions(furniture_type="table"))
+    assert (p.up, p.front) == (up, front), p.scale_evidence
+
+
 @pytest.mark.parametrize("name, up", [("desk-hutch-doors.obj", "z"), ("desk-hutch.obj", "y")])
 def test_desk_with_hutch_sized_by_its_working_top(name, up):
     # drawn in mm and read without --units: the hutch doubles the height, and a table

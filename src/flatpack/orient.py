@@ -409,6 +409,25 @@ def face_coverage(occ: np.ndarray, axis: int, sign: int, depth_frac: float = 0.0
     return float(g[:d].any(axis=0).sum() / silhouette)
 
 
+def terrace_coverage(occ: np.ndarray, axis: int, sign: int, step: float,
+                     depth_frac: float = 0.025) -> float:
+    """Share of the silhouette along ``axis`` whose first material from the face lies
+    near the face or near the level ``step`` (a share of the height) below it: a desk's
+    top before its hutch, seen from above, is covered on two levels."""
+    g = np.moveaxis(occ, axis, 0)
+    if sign > 0:
+        g = g[::-1]
+    d = max(2, int(round(depth_frac * max(occ.shape))))
+    hit = g.any(axis=0)
+    if not hit.any():
+        return 0.0
+    rows = np.nonzero(g.any(axis=(1, 2)))[0]
+    first = np.argmax(g, axis=0)[hit] - rows[0]
+    drop = step * (rows[-1] - rows[0] + 1)
+    near = (first < d) | (np.abs(first - drop) < d)
+    return float(near.sum() / hit.sum())
+
+
 def interior_panels(occ: np.ndarray, axis: int) -> int:
     """Interior layers perpendicular to ``axis`` that cover over 40% of the section."""
     g = np.moveaxis(occ, axis, 0)
@@ -487,8 +506,13 @@ def score_orientations(occ: np.ndarray, extents: np.ndarray, furniture_type: str
         for t in _types(furniture_type):
             prop = proportion_distance(dims, t)
             if t == "table":
-                # a table: covered on top, a few feet below
-                cue = 1.5 * (top - bottom) + 0.5 * top
+                # a table: covered on top, a few feet below.  A desk's top before its
+                # hutch lies a step below the hutch's top: seen from above, both cover it
+                seen = top
+                step = max(abs(height_step(occ, b, (a, s))) for b in horiz)
+                if step > STEP_SHARE:
+                    seen = max(top, terrace_coverage(occ, a, s, step))
+                cue = 1.5 * (seen - bottom) + 0.5 * seen
             else:
                 # A cabinet: its top is covered and closed; its bottom is closed
                 # or stands on legs or a plinth (an appendage); its open side,
