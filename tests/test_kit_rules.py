@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import EXAMPLES
+from conftest import EXAMPLES, example_generator
 from flatpack.config import load_config
 from flatpack.errors import InputError
 from flatpack.kitmodel import FACE_AXIS
@@ -679,3 +679,39 @@ def test_doors_on_both_faces_of_a_divider_stagger_their_hinges(height):
     assert sorted(c.parts for c in hinged) == [("p1", "p2"), ("p1", "p3")]
     plates = j.sink.holes["p1"]
     assert len(plates) == 8 and len({h.face for h in plates}) == 2  # 2 x 2 plates a face
+
+
+def test_a_front_too_shallow_for_a_drawer_box_is_hung_as_a_door(tmp_path):
+    # a hutch 260 mm deep: its lower cells closed by fronts wider than tall, read as
+    # drawer fronts, but the shortest slide is 254 mm and wants 12.7 mm behind it.  With
+    # no box behind them they were joined to nothing and the kit was refused (exit 5);
+    # they are hung as doors on the walls beside them, as a flap over the cell is
+    from flatpack.kit import build_kit
+    from flatpack.pipeline import AnalysisOptions
+    M = example_generator()
+    base = M.desk_hutch()
+    parts = [p for p in base.parts if not p.name.startswith("hutch")]
+    top = next(p for p in parts if p.name == "tabletop")
+    W, zh, yb = top.hi[0] - top.lo[0] - 40, top.hi[2], top.hi[1]
+    T, y1, H = 18.0, yb - 3.0, 1350.0
+    yh, xi = y1 - 260.0, W / 2 - T
+    side = M.box("hutch-side", "hutch-side-left", (-W / 2, yh, zh), (-xi, y1, H - T))
+    shelf = M.box("hutch-shelf", "hutch-shelf-left", (-xi, yh, 1050.0), (-T / 2, y1, 1068.0))
+    front = M.box("door", "front-left", (-W / 2 + 2, yh - 18, zh + 2), (-1.5, yh, 1059.0))
+    knob = M.box("handle", "knob-left", (-60.0, yh - 43, 950.0), (-30.0, yh - 18, 980.0))
+    parts += [side, M.mirror_x(side, "hutch-side-right"), shelf, M.mirror_x(shelf, "hutch-shelf-right"),
+              M.box("hutch-top", "hutch-top", (-W / 2 - 20, yh - 20, H - T), (W / 2 + 20, y1, H)),
+              M.box("hutch-divider", "hutch-divider", (-T / 2, yh, zh), (T / 2, y1, H - T)),
+              M.box("hutch-back", "hutch-back", (-W / 2, y1, zh), (W / 2, yb, H - T)),
+              front, M.mirror_x(front, "front-right"), knob, M.mirror_x(knob, "knob-right")]
+    model = M.Model("shallow-fronts", "table", "", (), up="z", front="-y", offset=(0, 0, 0),
+                    parts=tuple(parts))
+    path = tmp_path / "shallow-fronts.obj"
+    path.write_text(M.obj_text(model))
+    _, kit = build_kit(str(path), AnalysisOptions(furniture_type="table", units="mm"),
+                       load_config(None), nest_parts=False)
+    fronts = [p for p in kit.parts if p.role in ("fdoor", "fdrawer")]
+    assert len(fronts) == 2 and all(p.role == "fdoor" for p in fronts), [p.role for p in fronts]
+    for p in fronts:
+        assert sum(c.count for c in kit.connectors if p.id in c.parts and c.type.startswith("hinge")) >= 2
+    assert sum(d.code == "W231" and "hung as a door" in d.message for d in kit.diagnostics) == 2

@@ -1314,6 +1314,15 @@ SLIDE_STEP_MM = 50.8  # hardware.csv: slides come in 2 in steps, 254-711 mm
 WALLS = ("side", "divider", "hutch-side", "hutch-divider", "case-side")
 
 
+def _hang_as_door(front: Draft, diags: list, code: str, why: str) -> None:
+    """A front read as a drawer's with no drawer box behind it (a hutch's cell shallower
+    than the shortest slide) is hung as a door on the wall beside it, as a flap over the
+    cell is: a front joined to nothing would leave no kit."""
+    front.name, front.role = "door", "fdoor"
+    front.evidence.append(f"{why}: hung as a door")
+    _diag(diags, code, f"{why}; hung as a door", [front.key])
+
+
 def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
                      diags: list) -> None:
     walls = [d for d in drafts if d.name in WALLS]
@@ -1336,7 +1345,9 @@ def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
         slide = math.floor(depth_room / SLIDE_STEP_MM) * SLIDE_STEP_MM
         slide = min(max(slide, 254.0), 711.2)
         if slide > depth_room + 1e-6 or x1 - x0 < 100:
-            _diag(diags, "W231", f"no room for a drawer box behind {front.key}", [front.key])
+            _hang_as_door(front, diags, "W231", f"no room for a drawer box behind {front.key} "
+                          f"({depth_room + DRAWER_DEPTH_CLEARANCE_MM:.0f} mm deep, "
+                          f"{x1 - x0:.0f} mm between the slides)")
             continue
         side_mat = config.material(config.stock["drawer_box"])
         bot_mat = config.material(config.stock["drawer_bottom"])
@@ -1355,8 +1366,8 @@ def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
         top_z = min(ceiling, float(front.hi[2])) - half
         box_h = top_z - z0
         if box_h < 40:
-            _diag(diags, "W232", f"the opening behind drawer front {front.key} is too low "
-                                 "for a drawer box", [front.key])
+            _hang_as_door(front, diags, "W232", f"the opening behind drawer front {front.key} "
+                          "is too low for a drawer box")
             continue
         y1 = y0 + slide
         boxes = [
