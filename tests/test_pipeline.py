@@ -14,7 +14,7 @@ import trimesh
 from conftest import EXAMPLES, SHARED, example_generator, manifest, needs_shared
 from flatpack import catalog
 from flatpack.mesh_io import load_mesh
-from flatpack.orient import STEP_SHARE, OrientOptions, front_height, orient
+from flatpack.orient import OrientOptions, orient, table_height
 from flatpack.parse import TRIM as P_TRIM
 from flatpack.pipeline import AnalysisOptions, analyse
 from flatpack.records import MeshInput, PlacedMesh, frozen_array
@@ -90,9 +90,7 @@ def test_billy_height_and_scales_inside_real_products():
         if row["type"] == "table":
             w, d = max(w, d), min(w, d)
             # a desk is sized by its working top, a hutch standing behind it
-            front = front_height(np.asarray(p.vertices_mm)[np.unique(m.faces)])
-            if front < (1 - STEP_SHARE) * h:
-                h = front
+            h = table_height(np.asarray(p.vertices_mm)[np.unique(m.faces)])
         size = np.array([w, d, h])
         # proportions no real product of the type has cannot fit the range on every axis:
         # then the scale splits the difference, the worst axis as little out as possible

@@ -301,30 +301,38 @@ def _layer_count(s, lo0, lo1, lo2, hi0, hi1, hi2):  # pragma: no cover
 
 
 @njit(cache=True, nogil=True)
+def _slab(s, lo, hi, b, axis, l0, l1):  # pragma: no cover
+    """(filled voxels, volume) of box b with its extent along ``axis`` set to l0..l1: the
+    layer a face would take or give back."""
+    x0, y0, z0 = lo[b, 0], lo[b, 1], lo[b, 2]
+    x1, y1, z1 = hi[b, 0], hi[b, 1], hi[b, 2]
+    if axis == 0:
+        x0, x1 = l0, l1
+    elif axis == 1:
+        y0, y1 = l0, l1
+    else:
+        z0, z1 = l0, l1
+    return _layer_count(s, x0, y0, z0, x1, y1, z1), (x1 - x0) * (y1 - y0) * (z1 - z0)
+
+
+@njit(cache=True, nogil=True)
 def _grow(s, lo, hi, thin_axis, thin_max, layer_fill, max_iter):  # pragma: no cover
     shape = (s.shape[0] - 1, s.shape[1] - 1, s.shape[2] - 1)
-    nlo = np.empty(3, dtype=np.int64)
-    nhi = np.empty(3, dtype=np.int64)
     for b in range(lo.shape[0]):
         for _ in range(max_iter):
             changed = False
             for axis in range(3):
                 for side in range(2):
-                    for k in range(3):
-                        nlo[k], nhi[k] = lo[b, k], hi[b, k]
                     if side:
-                        nlo[axis] = hi[b, axis]
-                        nhi[axis] = hi[b, axis] + 1
-                        inside = nhi[axis] <= shape[axis]
+                        l0 = hi[b, axis]
+                        inside = l0 + 1 <= shape[axis]
                     else:
-                        nhi[axis] = lo[b, axis]
-                        nlo[axis] = lo[b, axis] - 1
-                        inside = nlo[axis] >= 0
-                    area = (nhi[0] - nlo[0]) * (nhi[1] - nlo[1]) * (nhi[2] - nlo[2])
-                    if not inside or area <= 0:
+                        l0 = lo[b, axis] - 1
+                        inside = l0 >= 0
+                    if not inside:
                         continue
-                    cnt = _layer_count(s, nlo[0], nlo[1], nlo[2], nhi[0], nhi[1], nhi[2])
-                    if cnt < layer_fill * area:
+                    cnt, area = _slab(s, lo, hi, b, axis, l0, l0 + 1)
+                    if area <= 0 or cnt < layer_fill * area:
                         continue
                     if thin_axis[b] == axis and hi[b, axis] - lo[b, axis] >= thin_max[b]:
                         continue
@@ -356,16 +364,12 @@ def _settle(s, lo, hi, seed_lo, seed_hi, thin_axis, layer_fill):  # pragma: no c
                     if side:
                         if hi[b, axis] <= seed_hi[b, axis]:
                             continue
-                        l0, l1 = hi[b, axis] - 1, hi[b, axis]
+                        l0 = hi[b, axis] - 1
                     else:
                         if lo[b, axis] >= seed_lo[b, axis]:
                             continue
-                        l0, l1 = lo[b, axis], lo[b, axis] + 1
-                    blo = [lo[b, 0], lo[b, 1], lo[b, 2]]
-                    bhi = [hi[b, 0], hi[b, 1], hi[b, 2]]
-                    blo[axis], bhi[axis] = l0, l1
-                    area = (bhi[0] - blo[0]) * (bhi[1] - blo[1]) * (bhi[2] - blo[2])
-                    cnt = _layer_count(s, blo[0], blo[1], blo[2], bhi[0], bhi[1], bhi[2])
+                        l0 = lo[b, axis]
+                    cnt, area = _slab(s, lo, hi, b, axis, l0, l0 + 1)
                     share = cnt / max(1, area)
                     if share < worst:
                         worst, w_axis, w_side = share, axis, side

@@ -393,16 +393,22 @@ def _coarse_occupancy(vertices, faces, res=_COARSE_RES):
     return ndimage.binary_fill_holes(surf)[1:-1, 1:-1, 1:-1]
 
 
+def _from_face(occ: np.ndarray, axis: int, sign: int, depth_frac: float):
+    """The occupancy seen from the face (axis, sign): layers from that face inwards
+    first, and the depth of the band ``depth_frac`` near it, in layers."""
+    g = np.moveaxis(occ, axis, 0)
+    if sign > 0:
+        g = g[::-1]
+    return g, max(2, int(round(depth_frac * max(occ.shape))))
+
+
 def face_coverage(occ: np.ndarray, axis: int, sign: int, depth_frac: float = 0.025) -> float:
     """Share of the model's silhouette along ``axis`` backed by material near the face.
 
     Relative to the silhouette, not to the bounding box, so that an open door or
     an overhang does not make a covered top look open.
     """
-    g = np.moveaxis(occ, axis, 0)
-    if sign > 0:
-        g = g[::-1]
-    d = max(2, int(round(depth_frac * max(occ.shape))))
+    g, d = _from_face(occ, axis, sign, depth_frac)
     silhouette = g.any(axis=0).sum()
     if silhouette == 0:
         return 0.0
@@ -414,10 +420,7 @@ def terrace_coverage(occ: np.ndarray, axis: int, sign: int, step: float,
     """Share of the silhouette along ``axis`` whose first material from the face lies
     near the face or near the level ``step`` (a share of the height) below it: a desk's
     top before its hutch, seen from above, is covered on two levels."""
-    g = np.moveaxis(occ, axis, 0)
-    if sign > 0:
-        g = g[::-1]
-    d = max(2, int(round(depth_frac * max(occ.shape))))
+    g, d = _from_face(occ, axis, sign, depth_frac)
     hit = g.any(axis=0)
     if not hit.any():
         return 0.0
@@ -726,7 +729,7 @@ def orient(mesh: MeshInput, options: OrientOptions = OrientOptions()) -> PlacedM
 
     # 3. scale
     scale, source, units, sev, type_hint = _scale(mesh, options, ext_kit, notes,
-                                                  front_height(used_kit))
+                                                  table_height(used_kit))
     evidence += sev
     lo, hi = used_kit.min(0), used_kit.max(0)
     centre = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
@@ -768,15 +771,18 @@ def _file_axis(frame, ax_sign):
     return a, int(np.sign(d[a]))
 
 
-def front_height(pts: np.ndarray, share: float = 0.2) -> float:
-    """The height of the piece over the front ``share`` of its depth (kit axes: the front
-    at -y): a desk's working top where a hutch stands behind it, else the height."""
+def table_height(pts: np.ndarray, share: float = 0.2) -> float:
+    """The height a table is sized by (kit axes: the front at -y): over the front
+    ``share`` of its depth where that stands lower than the whole by more than
+    STEP_SHARE of it (a desk's working top before its hutch), else the whole height."""
     y0, y1 = float(pts[:, 1].min()), float(pts[:, 1].max())
     near = pts[:, 1] <= y0 + share * (y1 - y0)
-    return float(pts[near, 2].max() - pts[:, 2].min())
+    height = float(pts[:, 2].max() - pts[:, 2].min())
+    front = float(pts[near, 2].max() - pts[:, 2].min())
+    return front if front < (1 - STEP_SHARE) * height else height
 
 
-def _scale(mesh, options, ext_kit, notes, front_h: float | None = None):
+def _scale(mesh, options, ext_kit, notes, table_h: float):
     """(mm per unit, source, units, evidence, furniture type used).  A table whose front
     stands lower than its back by more than STEP_SHARE of its height (a desk's top before
     its hutch) is sized by that working top: real tables' heights are their tops'."""
@@ -800,12 +806,12 @@ def _scale(mesh, options, ext_kit, notes, front_h: float | None = None):
             raise UsageError(f"--units {units!r}: use one of auto, mm, cm, m, in")
         return UNIT_MM[units], "units", units, [f"file unit {units}"], ftype
     dims = np.array(ext_kit, dtype=float)
-    stepped = ftype == "table" and front_h is not None and front_h < (1 - STEP_SHARE) * dims[2]
+    stepped = ftype == "table" and table_h < dims[2]
     if stepped:
-        dims[2] = front_h
+        dims[2] = table_h
     s, ev, type_hint = infer_scale(dims, ftype)
     if stepped:
-        ev.insert(0, f"sized by its working top at the front ({front_h / ext_kit[2]:.2f} of the "
+        ev.insert(0, f"sized by its working top at the front ({table_h / ext_kit[2]:.2f} of the "
                      "height): the tall part behind it is a hutch")
     lo, hi = catalog.size_range(type_hint)
     # the size must lie inside the range of real products of the type, axis by axis
