@@ -17,7 +17,7 @@ from flatpack.mesh_io import load_mesh
 from flatpack.orient import OrientOptions, orient, table_height
 from flatpack.parse import TRIM as P_TRIM
 from flatpack.pipeline import AnalysisOptions, analyse
-from flatpack.records import MeshInput, PlacedMesh, frozen_array
+from flatpack.records import MeshInput, PlacedMesh, VoxelGrid, frozen_array
 from flatpack.voxelize import surface_voxels, voxelize
 
 
@@ -1142,6 +1142,60 @@ def test_framed_doors_sharing_a_stile_and_resting_on_a_shelf_lex_as_one_panel_ea
     assert all(150 < w < 180 and 190 < h < 210 for _, w, h in doors), doors
     # side by side across the width, the shared stile split between its two doors
     assert all(abs(b[0] - (a_[0] + a_[1])) < 3 for a_, b in zip(doors, doors[1:])), doors
+
+
+@pytest.mark.parametrize("gap", [0, 1])
+def test_the_foot_of_a_leg_left_over_by_its_seed_is_the_legs(gap):
+    # a leg 4 x 4 voxels, its box grown 3 voxels wide into a panel's edge from z = 6 up;
+    # below, the leg's voxels are left over.  Solid and in the leg's section, they carry it
+    # on down to the floor; a block standing apart from it, or off its section, is its own
+    from flatpack.lex import _leftovers
+    filled = np.zeros((20, 20, 40), dtype=bool)
+    filled[2:6, 2:6, gap:40] = True  # the leg
+    filled[2:10, 9:10, 6:40] = True  # the panel whose edge the box grew into
+    leg = _vox_prim(filled, 1, "leg", (2, 2, 6), (6, 9, 40))
+    leg = replace(leg, axis=2)
+    panel = _vox_prim(filled, 2, "v", (2, 9, 6), (10, 10, 40))
+    items, handles, absorbed, noise = _leftovers(filled, [leg, panel])
+    assert (items[0].lo, items[0].hi) == ((2, 2, gap), (6, 9, 40))
+    assert len(items) == 2 and absorbed == 4 * 4 * (6 - gap)
+    # beside the leg's end, off its section: a part of its own
+    filled[2:6, 2:6, 0:6] = False
+    filled[10:14, 2:6, 0:6] = True
+    items, _, absorbed, _ = _leftovers(filled, [leg, panel])
+    assert items[0] == leg and absorbed == 0 and len(items) == 3
+
+
+def test_a_box_holds_no_empty_layers_and_takes_the_kind_of_what_it_holds():
+    # a rail 3 voxels tall and 5 deep, its box (a front panel's, grown from a seed that ran
+    # down the legs at its ends and trimmed off them) still 45 voxels tall: a pole
+    from flatpack.lex import _shrink_to_voxels
+    filled = np.zeros((70, 10, 50), dtype=bool)
+    filled[2:66, 2:7, 40:43] = True
+    grid = VoxelGrid(filled=frozen_array(filled), surface=frozen_array(filled),
+                     origin_mm=frozen_array(np.zeros(3)), pitch_mm=10.0)
+    loose = _vox_prim(filled, 7, "f", (2, 2, 0), (66, 7, 45))
+    out = _shrink_to_voxels(loose, filled, grid, np.array(filled.shape) - 2)
+    assert (out.id, out.kind, out.lo, out.hi, out.fill) == (7, "pole", (2, 2, 40), (66, 7, 43), 1.0)
+    tight = _vox_prim(filled, 8, "pole", (2, 2, 40), (66, 7, 43))
+    assert _shrink_to_voxels(tight, filled, grid, np.array(filled.shape) - 2) is tight
+    # a few empty layers at its edge are left to the faces' refinement onto the mesh
+    filled[2:66, 2:7, 30:43] = True
+    margin = _vox_prim(filled, 9, "f", (2, 2, 28), (66, 7, 43))
+    assert _shrink_to_voxels(margin, filled, grid, np.array(filled.shape) - 2) is margin
+
+
+@needs_shared()
+def test_a_desk_on_six_legs_has_them_all_on_the_floor_and_its_rails_as_rails():
+    # psb m770 stands on six legs (the pedestal framed by four).  The back left leg was cut
+    # at the panel running into it 81 mm up, and the rail under the centre drawer was a
+    # front panel 490 mm tall, 5% filled
+    a = analyse(SHARED / "psb_m770.off", AnalysisOptions(furniture_type="table"),
+                structural=False)
+    legs = [p for p in a.primitives.items if p.kind == "leg"]
+    assert len(legs) == 6 and all(p.lo_mm[2] < 5 and p.hi_mm[2] > 700 for p in legs), legs
+    assert all(p.fill > 0.3 for p in a.primitives.items if p.kind in ("f", "v", "h")
+               and not p.surface_only)
 
 
 @pytest.mark.parametrize("drawer", [False, True])

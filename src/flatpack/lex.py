@@ -608,6 +608,7 @@ def lex(grid: VoxelGrid, *, layer_fill: float = LEX.layer_fill, mesh=None) -> Pr
     items, n_inside = drop_contained(items, filled)
     items = [replace(p, id=i) for i, p in enumerate(items, start=1)]
     items = peel_borrowed_layers(items, filled, integral, layer_fill)
+    items = [_shrink_to_voxels(p, filled, grid, dims) for p in items]
     if planes is not None:
         items = [_thin_board(refine_box(p, grid, planes), grid, planes) for p in items]
         items, n_framed = join_framed_panels(items, grid)
@@ -2482,6 +2483,32 @@ def _make_primitive(pid, lo, hi, val, n_box, grid: VoxelGrid, dims) -> Primitive
                      surface_only=surface_only, fill=round(float(fill), 4))
 
 
+def _shrink_to_voxels(p: Primitive, filled: np.ndarray, grid: VoxelGrid, dims,
+                      share: float = 0.5) -> Primitive:
+    """P's box cut to its voxels along each axis where they span at most SHARE of it, and
+    its kind as that box gives it.  A seed spanning a rail and the legs it runs into (their
+    voxels are thin front to back, as the rail's) grows a box from the rail down the legs;
+    trimmed off the legs, it keeps their height with nothing in it below the rail (psb
+    m770's knee rail: a front panel of 5% fill, 490 mm tall for a 30 mm rail).  A few empty
+    layers at a box's edge are left for the faces' refinement onto the mesh: the box of a
+    side's curved front edge, empty where the curve turns back, stays as the parser knows
+    it (psb m769's hutch side)."""
+    if p.kind == "handle":
+        return p
+    lo, hi = np.array(p.lo), np.array(p.hi)
+    sub = filled[tuple(slice(a, b) for a, b in zip(lo, hi))]
+    if not sub.any():
+        return p
+    nlo, nhi = lo.copy(), hi.copy()
+    for k in range(3):
+        used = np.flatnonzero(sub.any(axis=tuple(j for j in range(3) if j != k)))
+        if used[-1] + 1 - used[0] <= share * (hi[k] - lo[k]):
+            nlo[k], nhi[k] = lo[k] + used[0], lo[k] + used[-1] + 1
+    if np.array_equal(nlo, lo) and np.array_equal(nhi, hi):
+        return p
+    return _make_primitive(p.id, nlo, nhi, None, int(sub.sum()), grid, dims)
+
+
 def _is_round(block: np.ndarray, axis: int) -> bool:
     """A round cross-section: about pi/4 of the box filled, with empty corners."""
     sec = np.asarray(block).any(axis=axis)
@@ -2529,8 +2556,7 @@ def _leftovers(filled: np.ndarray, items: list):
             continue
         host = None
         for k in sorted(touching, key=lambda k: -items[k].voxels):
-            p = items[k]
-            if np.all(lo >= np.array(p.lo) - 2) and np.all(hi <= np.array(p.hi) + 2):
+            if _part_of(items[k], lo, hi, size):
                 host = k
                 break
         if host is not None:
@@ -2549,6 +2575,22 @@ def _leftovers(filled: np.ndarray, items: list):
         items.append(_make_block(len(items) + 1, lo, hi, size, filled,
                                  rail=_between_two(lo, hi, items)))
     return items, handles, absorbed, noise
+
+
+def _part_of(p: Primitive, lo: np.ndarray, hi: np.ndarray, size: int) -> bool:
+    """Is the left-over piece in LO..HI (SIZE voxels) part of primitive P?  When it stays
+    within two voxels of P's box (a moulding, a rounded edge), or when it is solid and
+    carries a stick on past its end within the stick's section: the foot of a leg that a
+    panel meeting the leg cut off its seed, and that growth could not reach because the
+    leg's box had grown into the panel's edge (psb m770's back left leg)."""
+    plo, phi = np.array(p.lo), np.array(p.hi)
+    if np.all(lo >= plo - 2) and np.all(hi <= phi + 2):
+        return True
+    if p.kind not in ("leg", "pole") or size < POST_FILL * np.prod(hi - lo):
+        return False
+    across = [k for k in range(3) if k != p.axis]
+    return bool(np.all(lo[across] >= plo[across] - 2) and np.all(hi[across] <= phi[across] + 2)
+                and (hi[p.axis] == plo[p.axis] or lo[p.axis] == phi[p.axis]))
 
 
 def _between_two(lo, hi, items: list) -> bool:
