@@ -31,7 +31,7 @@ def main(argv) -> int:
     a = load_model(name, ftype)
     g = (load_grammar(os.environ["GRAMMAR"]) if os.environ.get("GRAMMAR")
          else P.load_builtin(ftype)[0])
-    graph = a.graphs.graphs[0]
+    graph = a.graphs.graphs[int(os.environ.get("GRAPH", "0"))]
     tr = P.Tracer(g, graph, P.Budget(10 ** 8, 1e18), fallback=True)
     nodes = tr.initial()
     att = P.edge_strips(graph)

@@ -228,6 +228,12 @@ def main(argv=None) -> int:
                       f"{'/' + o['chosen'] if o.get('chosen') else ''} -> "
                       f"{'ok' if r['ok'] else 'fail'}{'/' + r['chosen'] if r.get('chosen') else ''}"
                       f"  {r['reason'][:100]}")
+            elif r["ok"] and (o.get("derivation") != r.get("derivation")
+                              or o.get("labels") != r.get("labels")):
+                gone = sorted(set(o.get("labels", [])) - set(r.get("labels", [])))
+                new = sorted(set(r.get("labels", [])) - set(o.get("labels", [])))
+                print(f"  {r['name']:<32} {r['type']:<7} ok, derivation changed:"
+                      f" roles {gone or '-'} -> {new or '-'}")
     if args.save:
         Path(args.save).write_text(json.dumps(rows, indent=1))
     return 0
