@@ -1126,6 +1126,34 @@ def test_a_frame_and_panel_front_lexes_as_one_panel_and_a_flush_front_does_not(r
         assert not framed and len(fronts) > 2
 
 
+def test_flat_doors_over_a_plinth_set_back_under_them_are_doors_not_a_framed_front():
+    # a sideboard: three flat doors overlaying the carcass down to its bottom's underside,
+    # over a plinth flush with the carcass front, 18 mm behind the doors' faces.  The middle
+    # door is flush with the doors either side of it, so it is no panel they frame, though
+    # the plinth under them stands out behind it
+    from flatpack.lex import lex
+    W, D, H, T, base = 1500.0, 450.0, 800.0, 18.0, 60.0
+    x0, x1, y0, y1 = -W / 2, W / 2, -D / 2, D / 2
+    parts = [((x0, y0, base), (x0 + T, y1, H)), ((x1 - T, y0, base), (x1, y1, H)),
+             ((x0 + T, y0, H - T), (x1 - T, y1, H)), ((x0 + T, y0, base), (x1 - T, y1, base + T)),
+             ((x0, y1, base), (x1, y1 + 3, H)),  # back
+             ((x0 + T, y0, 0), (x1 - T, y0 + T, base))]  # plinth
+    for d in (-250.0, 250.0):
+        parts.append(((d - T / 2, y0, base + T), (d + T / 2, y1, H - T)))  # dividers
+    for a, b in ((x0, -252.0), (-248.0, 248.0), (252.0, x1)):
+        parts.append(((a, y0 - T, base), (b, y0, H)))  # doors
+        k = b - 40 if a < 0 else a + 40
+        parts.append(((k - 12, y0 - T - 25, 588), (k + 12, y0 - T, 612)))  # knobs
+    placed = _placed(_box_soup(parts))
+    prims = lex(voxelize(placed), mesh=placed)
+    assert not any("framed fronts" in n for n in prims.notes), prims.notes
+    doors = sorted(round(p.hi_mm[0] - p.lo_mm[0]) for p in prims.items
+                   if p.kind == "f" and p.hi_mm[1] < y0 + 1 and p.hi_mm[2] - p.lo_mm[2] > 700)
+    assert doors == [496, 498, 498], doors
+    plinth = [p for p in prims.items if p.hi_mm[2] < base + 5 and p.hi_mm[1] < y0 + T + 5]
+    assert len(plinth) == 1, plinth
+
+
 @needs_shared()
 def test_framed_doors_sharing_a_stile_and_resting_on_a_shelf_lex_as_one_panel_each():
     # psb m770's hutch: four framed doors in two cupboards.  The two doors meeting across

@@ -905,9 +905,9 @@ def _framed_group(p: Primitive, items: list, pitch: float, solid=None):
     pieces of its layer border it on all four sides (on three, where it reaches as far as
     the stiles on the fourth: its box grew over a rail there), they and what lies between
     them fill a rectangle (FRAME_COVER), each border is a narrow flat strip of it
-    (FRAME_SHARE, no thicker than it is wide), and ``p`` is set back from the frame's face
-    on at least one side (RECESS_MM): a flush panel between flush pieces is a front among fronts (a
-    sideboard's drawers between its doors).  Boxes are the refined ones (mm).
+    (FRAME_SHARE, no thicker than it is wide), and ``p`` is set back from every border's
+    face on one side or the other (RECESS_MM): a flush panel between flush pieces is a front
+    among fronts (a sideboard's drawers between its doors).  Boxes are the refined ones (mm).
 
     A rail the lexer gave to the board the front rests on (the bottom rail of a hutch's
     doors, in one with the hutch's shelf behind them) leaves a gap between the panel and
@@ -1021,9 +1021,11 @@ def _framed_group(p: Primitive, items: list, pitch: float, solid=None):
              for q in group] + absorbed
     if _covered_share(rects, rlo[[u, w]], rhi[[u, w]]) < FRAME_COVER:
         return None
-    flo = min(_mm(q)[0][t] for q in frame)
-    fhi = max(_mm(q)[1][t] for q in frame)
-    if plo[t] - flo < RECESS_MM and fhi - phi[t] < RECESS_MM:
+    # every border stands proud of the panel on a face: a front flush with what lies
+    # beside it is a front among fronts, however its neighbours stand out elsewhere (a
+    # sideboard's middle door between the other two, over the plinth set back under them)
+    if any(plo[t] - _mm(q)[0][t] < RECESS_MM and _mm(q)[1][t] - phi[t] < RECESS_MM
+           for q in frame):
         return None
     return group, (rlo, rhi), cuts
 
