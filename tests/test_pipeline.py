@@ -983,6 +983,54 @@ def test_a_closed_wardrobe_faces_the_way_its_handles_stand_out(turned):
     assert any("handles stand proud" in e for e in placed.scale_evidence)
 
 
+@pytest.mark.parametrize("deep,high,legs", [(400.0, 900.0, False), (380.0, 600.0, True)])
+def test_a_cabinet_with_a_knob_stands_on_its_bottom_and_faces_its_door(deep, high, legs):
+    # a 600 mm wide cabinet with one door, a shelf and a knob 25 mm proud (Z up, front -y).
+    # Seen from the front, the layers nearest hold the knob only: the door behind it must
+    # count as the face's cover, or the front looks as open as a cabinet's underside on
+    # legs, and the cabinet is laid on its back.  Legs seen from below stay legs (on four
+    # 100 mm legs).  A closed cube is left out: nothing but its knob tells its sides apart
+    W, H, T = 600.0, high, 18.0
+    z0 = 100.0 if legs else 0.0
+    y0, y1 = -deep / 2, deep / 2
+    parts = [((-W / 2, y0, z0), (-W / 2 + T, y1, z0 + H)), ((W / 2 - T, y0, z0), (W / 2, y1, z0 + H)),
+             ((-W / 2 + T, y0, z0), (W / 2 - T, y1, z0 + T)),
+             ((-W / 2 + T, y0, z0 + H - T), (W / 2 - T, y1, z0 + H)),
+             ((-W / 2 + T, y0, z0 + 290), (W / 2 - T, y1, z0 + 308)),
+             ((-W / 2, y1, z0), (W / 2, y1 + 3, z0 + H)),
+             ((-W / 2, y0 - T, z0), (W / 2, y0, z0 + H)),
+             ((228, y0 - T - 25, z0 + 288), (252, y0 - T, z0 + 312))]
+    if z0:
+        parts += [((x, y, 0), (x + 40, y + 40, z0)) for x in (-W / 2, W / 2 - 40)
+                  for y in (y0, y1 - 40)]
+    mesh = _box_soup(parts)
+    m = MeshInput(path="c.obj", sha256="", file_format="obj",
+                  vertices=frozen_array(np.asarray(mesh.vertices, float)),
+                  faces=frozen_array(np.asarray(mesh.faces, np.int64)), units="mm")
+    placed = orient(m, OrientOptions(units="mm", furniture_type="cabinet"))
+    assert (placed.up, placed.front) == ("z", "-y"), placed.scale_evidence
+
+
+@pytest.mark.parametrize("turned", [False, True])
+def test_a_cabinet_square_from_above_faces_the_end_its_knob_stands_out_at(turned):
+    # 600 wide, 580 deep with its door: the knob makes the depth the longer extent, so the
+    # shorter one says nothing; the knob standing proud at one end of the other axis does
+    W, D, H, T = 600.0, 580.0, 600.0, 18.0
+    y0, y1 = -D / 2, D / 2
+    parts = [((-W / 2, y0, 0), (-W / 2 + T, y1, H)), ((W / 2 - T, y0, 0), (W / 2, y1, H)),
+             ((-W / 2 + T, y0, 0), (W / 2 - T, y1, T)), ((-W / 2 + T, y0, H - T), (W / 2 - T, y1, H)),
+             ((-W / 2, y1, 0), (W / 2, y1 + 3, H)), ((-W / 2, y0 - T, 0), (W / 2, y0, H)),
+             ((228, y0 - T - 25, 288), (252, y0 - T, 312))]
+    mesh = _box_soup(parts)
+    v = np.asarray(mesh.vertices, float)
+    if turned:  # a quarter turn about z: the door faces +x
+        v = v[:, [1, 0, 2]] * np.array([-1.0, 1.0, 1.0])
+    m = MeshInput(path="c.obj", sha256="", file_format="obj", vertices=frozen_array(v),
+                  faces=frozen_array(np.asarray(mesh.faces, np.int64)), units="mm")
+    placed = orient(m, OrientOptions(units="mm", up="z", furniture_type="cabinet"))
+    assert placed.front == ("x" if turned else "-y"), placed.scale_evidence
+
+
 def _overhung_pedestal_desk(gen, W=1400.0, D=650.0, H=740.0, T=18.0):
     """A desk on a side panel and a three-drawer pedestal with a kick board, under a top
     15 mm over the carcass at the front and the back and 30 mm at the ends (z up, front

@@ -61,6 +61,9 @@ STEP_SHARE = 0.25
 # doors), the other end's over 1 - this (a flat back): the first is the front
 PROUD_SHARE = 0.25
 PROUD_RATIO = 4.0  # an end whose outermost share is this many times smaller is the front
+SQUARE_SHARE = 0.05  # horizontal extents this close: the shorter one says nothing of the front
+HANDLE_DEPTH = 0.05  # handles stand out at most this share of the largest extent ...
+PROUD_LAYER_SHARE = 0.02  # ... and fill under this share of the silhouette in each layer
 # when the best up axis gives no derivation, the others are tried in the order they
 # score, up to this many, the grammar being the stronger evidence (a desk with a hutch
 # lying on its side scores close to standing; one lying on its back, its flat back up,
@@ -412,7 +415,21 @@ def face_coverage(occ: np.ndarray, axis: int, sign: int, depth_frac: float = 0.0
     silhouette = g.any(axis=0).sum()
     if silhouette == 0:
         return 0.0
-    return float(g[:d].any(axis=0).sum() / silhouette)
+    k = _proud_layers(g, silhouette)
+    return float(g[k:k + d].any(axis=0).sum() / silhouette)
+
+
+def _proud_layers(g: np.ndarray, silhouette: int) -> int:
+    """How many layers from the face (g: layers first) hold only a few small things standing
+    proud of a face behind them: knobs and handles before a door, within HANDLE_DEPTH of the
+    largest extent.  0 when no layer that deep holds PROUD_LAYER_SHARE of the silhouette: a
+    cabinet's legs seen from below, a table's seen from below, are no handles."""
+    share = g.sum(axis=(1, 2)) / silhouette
+    deep = max(1, int(round(HANDLE_DEPTH * max(g.shape))))
+    for k in range(min(deep + 1, len(share))):
+        if share[k] >= PROUD_LAYER_SHARE:
+            return k
+    return 0
 
 
 def terrace_coverage(occ: np.ndarray, axis: int, sign: int, step: float,
@@ -558,6 +575,15 @@ def choose_front(occ: np.ndarray, extents: np.ndarray, up: tuple[int, int],
     else:
         depth_axis = min(horiz, key=lambda b: (extents[b], b))
         why = "the shorter horizontal extent"
+        other = a1 if depth_axis == a0 else a0
+        if (vertices is not None and extents[other] - extents[depth_axis]
+                <= SQUARE_SHARE * extents[other]
+                and not _handles_at(proud_shares(vertices, faces, depth_axis))
+                and _handles_at(proud_shares(vertices, faces, other))):
+            # square seen from above: the sides are no cue, the handles are (a side table's
+            # drawer, a cube cabinet's door)
+            depth_axis = other
+            why = "square from above, the axis whose one end has handles standing proud"
     cov_pos, cov_neg = cov[(depth_axis, 1)], cov[(depth_axis, -1)]
     step = height_step(occ, depth_axis, up)
     if abs(step) > STEP_SHARE:
@@ -573,7 +599,7 @@ def choose_front(occ: np.ndarray, extents: np.ndarray, up: tuple[int, int],
     else:
         proud = proud_shares(vertices, faces, depth_axis) if vertices is not None else {}
         lo_p, hi_p = (min(proud.values()), max(proud.values())) if proud else (1.0, 1.0)
-        if lo_p < PROUD_SHARE and (hi_p > 1 - PROUD_SHARE or hi_p > PROUD_RATIO * lo_p):
+        if _handles_at(proud):
             # a closed carcass, its doors as flat as its back: handles and knobs stand proud
             # of the front, while the back is flat (it goes against the wall) or only a
             # top's edge stands out over it (a desk's back under an overhanging top)
@@ -584,6 +610,15 @@ def choose_front(occ: np.ndarray, extents: np.ndarray, up: tuple[int, int],
             sign = 1
             why += f"; front and back alike, {axis_name(depth_axis, 1)} taken as the front"
     return (depth_axis, sign), why
+
+
+def _handles_at(proud: dict) -> bool:
+    """Do the ``proud_shares`` of an axis show handles standing out at one end: little of
+    that end's face area at its outermost, against a flat other end (or far more of it)?"""
+    if not proud:
+        return False
+    lo_p, hi_p = min(proud.values()), max(proud.values())
+    return lo_p < PROUD_SHARE and (hi_p > 1 - PROUD_SHARE or hi_p > PROUD_RATIO * lo_p)
 
 
 def proud_shares(vertices: np.ndarray, faces: np.ndarray, axis: int, near: float = 0.01,
