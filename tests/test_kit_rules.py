@@ -715,3 +715,45 @@ def test_a_front_too_shallow_for_a_drawer_box_is_hung_as_a_door(tmp_path):
     for p in fronts:
         assert sum(c.count for c in kit.connectors if p.id in c.parts and c.type.startswith("hinge")) >= 2
     assert sum(d.code == "W231" and "hung as a door" in d.message for d in kit.diagnostics) == 2
+
+
+def _kitchen_base(legs_inset: float = 40.0) -> list:
+    """A 600 x 560 x 820 base cabinet on four 40 x 40 x 100 mm legs set in under its bottom,
+    a kickboard clipped to the front legs, a drawer over a door, a shelf and a back (Z up,
+    front -y, mm)."""
+    W, D, T, z0 = 600.0, 560.0, 18.0, 100.0
+    x0, x1, y0, y1 = -W / 2, W / 2, -D / 2, D / 2
+    boxes = [((x0, y0, z0), (x0 + T, y1, 820)), ((x1 - T, y0, z0), (x1, y1, 820)),
+             ((x0 + T, y0, 820 - T), (x1 - T, y1, 820)), ((x0 + T, y0, z0), (x1 - T, y1, z0 + T)),
+             ((x0 + T, y0, 400), (x1 - T, y1, 418)), ((x0, y1, z0), (x1, y1 + 3, 820)),
+             ((x0, y0 + legs_inset - 18, 0), (x1, y0 + legs_inset, z0)),  # kickboard
+             ((x0, y0 - T, z0), (x1, y0, 657)), ((x0, y0 - T, 660), (x1, y0, 820)),
+             ((-70, y0 - T - 25, 780), (70, y0 - T, 792)), ((228, y0 - T - 25, 588), (252, y0 - T, 612))]
+    boxes += [((x, y, 0), (x + 40, y + 40, z0)) for x in (x0 + legs_inset, x1 - legs_inset - 40)
+              for y in (y0 + legs_inset, y1 - legs_inset - 40)]
+    return boxes
+
+
+def _kit_of(tmp_path, boxes, name: str, **options):
+    import trimesh
+
+    from flatpack.kit import build_kit
+    from flatpack.pipeline import AnalysisOptions
+    mesh = trimesh.util.concatenate([trimesh.creation.box(bounds=np.array(b, float))
+                                     for b in boxes])
+    path = tmp_path / f"{name}.obj"
+    mesh.export(path)
+    return build_kit(str(path), AnalysisOptions(units="mm", **options), load_config(None),
+                     nest_parts=False)
+
+
+def test_a_cabinet_on_short_feet_stands_on_legs_screwed_on_where_bolts_would_meet_cams(tmp_path):
+    # its feet, under three times as tall as they are wide, lex as blocks: legs, not
+    # plinths or wheels.  Set in under the cam housings of the bottom's joints to the
+    # sides, each leg's hanger bolt would meet a cam's bore: it is screwed on with a plate
+    _, kit = _kit_of(tmp_path, _kitchen_base(), "kitchen-base", furniture_type="cabinet")
+    names = sorted(p.name for p in kit.parts if p.name in ("leg", "plinth", "wheel"))
+    assert names == ["leg"] * 4 + ["plinth"], names
+    hw = {h["type"]: h["count"] for h in kit.hardware()}
+    assert hw.get("leg-plate-40") == 4 and "hanger-bolt-m8" not in hw, hw
+    assert sum("screwed on with a mounting plate" in d.message for d in kit.diagnostics) == 4

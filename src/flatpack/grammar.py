@@ -43,7 +43,7 @@ PREDICATES = {
     "covers": (2, ("plane",)), "bounded": (1, ("symbol", "axis")), "enclosed": (1, ("symbol",)),
     "has_neighbour": (1, ("symbol", "side")), "no_neighbour": (1, ("symbol", "side")),
     "mirror": (2, ("axis",)), "long": (1, ("axis",)), "centred": (1, ("axis",)),
-    "near_top": (1, ()), "tall": (1, ()), "upright": (1, ()), "flanked": (1, ("symbol", "axis")),
+    "near_top": (1, ()), "tall": (1, ()), "upright": (1, ()), "elongated": (1, ()), "flanked": (1, ("symbol", "axis")),
     "unflanked": (1, ("symbol", "side")), "precedes": (2, ()), "low": (1, ()),
     "sticks_out": (1, ("side",)), "nearest": (2, ("side",)), "settled": (1, ("side",)),
     "nearest_not": (1, ("symbol", "side")), "nearest_free": (1, ("symbol", "side")),

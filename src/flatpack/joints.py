@@ -30,6 +30,7 @@ from .errors import InputError
 from .infer import EDGE_MM, FROM_FRONT, WALLS, Draft, SizedKit, carcass_back, rule_for
 from .kitmodel import (
     FACE_AXIS,
+    PLATE_SCREW,
     Connector,
     Diagnostic,
     Hole,
@@ -350,9 +351,10 @@ def spread(lo: float, hi: float, first: float, spacing: float, min_count: int,
     return [a + (b - a) * i / (n - 1) for i in range(n)]
 
 
-def _staggered(pos, span, stagger: float, point, drill) -> list:
+def _staggered(pos, span, stagger: float, point, drill, quiet: bool = False) -> list:
     """Each position along a joint drilled where it fits: at it, else ``stagger`` on
-    either way (within ``span``), the last try at it again reporting what is in the way.
+    either way (within ``span``), the last try at it again reporting what is in the way
+    (unless ``quiet``: the caller has another way to make the joint).
     ``point(q)`` is the kit point at q along the joint, ``drill(p, optional)`` drills all
     holes of one position there.  Returns [(q, point)] of the positions drilled."""
     out = []
@@ -362,7 +364,7 @@ def _staggered(pos, span, stagger: float, point, drill) -> list:
             if not span[0] <= q <= span[1]:
                 continue
             p = point(q)
-            if drill(p, shift is not None):
+            if drill(p, shift is not None or quiet):
                 out.append((q, p))
                 break
     return out
@@ -438,7 +440,7 @@ class Joiner:
         return ctype, []
 
     # -- connector kinds
-    def pins(self, ctype, a, b, axis, side, skip=(), why=()):
+    def pins(self, ctype, a, b, axis, side, skip=(), why=(), quiet=False):
         c = self.cons[ctype]
         plane, u, (u0, u1), v, vm, _ = joint_line(a, b, axis, side)
         pos = spread(u0, u1, c["first_mm"], c["spacing_mm"], c["min_count"], c["diameter_mm"])
@@ -455,7 +457,7 @@ class Joiner:
         # a pin that would run into another connector's hole is staggered along the joint
         # (two dowels into one shelf from the leg below and the post above)
         placed = _staggered(pos, (u0, u1), 1.5 * c["diameter_mm"] + 2.0,
-                            lambda q: _point(axis, plane, u, q, v, vm), drill)
+                            lambda q: _point(axis, plane, u, q, v, vm), drill, quiet)
         pts = [p for _, p in placed]
         if not pts:
             return None, []
@@ -655,11 +657,22 @@ class Joiner:
                     skip += pos
                 elif kind == "pin":
                     if a.supply == "purchased" and ctype == "hanger-bolt-m8":
-                        cid, _ = self.screwed("plate-screw-4x16", a, b, j.axis, j.side)
+                        cid, _ = self.screwed(PLATE_SCREW, a, b, j.axis, j.side)
                     else:
                         fits, why = self.fitting_pin(ctype, ga, gb, j.axis)
                         self.sink.what = f"{fits} of {a.key} to {b.key}"
-                        cid, _ = self.pins(fits, ga, gb, j.axis, gside, skip, why)
+                        bolt = fits == "hanger-bolt-m8"
+                        cid, _ = self.pins(fits, ga, gb, j.axis, gside, skip, why, quiet=bolt)
+                        if cid is None and bolt:
+                            # the bolt would run into another joint's hole (a leg set in
+                            # under the cam housings of the bottom's joints to the sides):
+                            # the leg is screwed on with a mounting plate instead
+                            self.sink.what = f"plate-screw-4x16 of {a.key} to {b.key}"
+                            cid, _ = self.screwed(PLATE_SCREW, a, b, j.axis, j.side)
+                            if cid:
+                                self.sink.notes.append(
+                                    f"{a.key}: its hanger bolt would meet another joint's "
+                                    f"hole in {b.key}: screwed on with a mounting plate (bought)")
                 elif kind == "support":
                     cid, _ = self.shelf_pins(ctype, a, b, j.axis, j.side)
                 elif kind == "screwed":

@@ -181,6 +181,10 @@ class Diagnostic:
                 "parts": list(self.parts)}
 
 
+PLATE_SCREW = "plate-screw-4x16"  # the screws of a leg's mounting plate
+LEG_PLATE = "leg-plate-40"  # the plate a made leg is screwed on with (40 mm pattern)
+
+
 @dataclass(frozen=True)
 class Kit:
     name: str
@@ -210,8 +214,12 @@ class Kit:
     def hardware(self) -> list[dict]:
         """Bought items: connectors by type, and purchased parts by name and size."""
         counts: dict = {}
+        bought = {p.id for p in self.parts if p.supply == "purchased"}
         for c in self.connectors:
             counts[c.type] = counts.get(c.type, 0) + c.count
+            if c.type == PLATE_SCREW and not bought & set(c.parts):
+                # a made leg screwed on: its mounting plate is bought (a bought leg has one)
+                counts[LEG_PLATE] = counts.get(LEG_PLATE, 0) + 1
         for p in self.parts:
             if p.supply == "purchased":
                 key = f"{p.name}-{p.size_mm[0]:.0f}x{p.size_mm[2]:.0f}"  # bought by the mm

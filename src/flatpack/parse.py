@@ -223,6 +223,12 @@ class Geometry:
         first, second = sorted(size, reverse=True)[:2]
         return first < 3 * second or size[2] >= first
 
+    def elongated(self, a):
+        """Seen from above, twice as long as it is wide: a board or a rail along, not a
+        foot or a post about square in plan."""
+        w, d = a.hi[0] - a.lo[0], a.hi[1] - a.lo[1]
+        return max(w, d) >= 2 * min(w, d)
+
     def long(self, a, ax):
         return (a.hi[ax] - a.lo[ax]) >= 0.5 * self.size[ax]
 
@@ -308,6 +314,7 @@ GEOMETRIC = {
     "near_top": lambda g, a, lit: g.near_top(a[0]),
     "tall": lambda g, a, lit: g.tall(a[0]),
     "upright": lambda g, a, lit: g.upright(a[0]),
+    "elongated": lambda g, a, lit: g.elongated(a[0]),
     "long": lambda g, a, lit: g.long(a[0], AX[lit[0]]),
     "centred": lambda g, a, lit: g.centred(a[0], AX[lit[0]]),
     "low": lambda g, a, lit: a[0].hi[2] <= g.lo[2] + 0.25 * g.size[2],
@@ -621,8 +628,8 @@ class Tracer:
         self._index_consumers()
 
     # -- fail fast: a primitive no rule can ever take
-    STATIC_UNARY = ("on_floor", "off_floor", "near_top", "tall", "upright", "long", "centred",
-                    "low", "rail", "strip")
+    STATIC_UNARY = ("on_floor", "off_floor", "near_top", "tall", "upright", "elongated", "long",
+                    "centred", "low", "rail", "strip")
     # about the node and its neighbours' kinds: true on the primitives as they are, or never
     NEIGHBOUR_UNARY = ("shallower",)
 
@@ -1173,8 +1180,8 @@ class Tracer:
     MONOTONE = {"below", "above", "left_of", "right_of", "front_of", "behind", "spans",
                 "between", "within", "overlaps", "level", "smaller", "proud", "mirror", "at_back",
                 "at_front", "covers", "precedes", "touches", "reaches", "on_floor",
-                "off_floor", "near_top", "tall", "upright", "long", "centred", "low", "rail",
-                "strip", "has_neighbour", "bounded", "enclosed", "bridges", "under", "stands_on", "shallower", "hangs_from"}
+                "off_floor", "near_top", "tall", "upright", "elongated", "long", "centred", "low",
+                "rail", "strip", "has_neighbour", "bounded", "enclosed", "bridges", "under", "stands_on", "shallower", "hangs_from"}
 
     def _leaf_only(self):
         """Primitives that only rules of terminals (leaf rules) can take.  Such a rule's
