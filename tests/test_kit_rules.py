@@ -757,3 +757,29 @@ def test_a_cabinet_on_short_feet_stands_on_legs_screwed_on_where_bolts_would_mee
     hw = {h["type"]: h["count"] for h in kit.hardware()}
     assert hw.get("leg-plate-40") == 4 and "hanger-bolt-m8" not in hw, hw
     assert sum("screwed on with a mounting plate" in d.message for d in kit.diagnostics) == 4
+
+
+def test_a_cabinet_on_short_legs_that_also_parses_as_a_table_is_made_as_a_cabinet(tmp_path):
+    # by its proportions a kitchen base is nearer a table; as a table its drawer and door
+    # hang under the carcass's top, joined to nothing.  The next type that parsed is made
+    analysis, kit = _kit_of(tmp_path, _kitchen_base(), "kitchen-base")
+    assert analysis.parse.furniture_type == "cabinet"
+    assert [d.code for d in kit.diagnostics].count("I140") == 1
+
+
+def test_a_closed_wall_cabinet_first_laid_on_its_side_is_made_standing(tmp_path):
+    # 800 x 350 x 700, two doors with knobs near their lower edges, a shelf, a back: closed
+    # on every side, it scores best lying on its side, where it parses as two drawers over
+    # a divider that runs into the top.  The parts would not go together, so the next best
+    # up axis is tried, and there it is a cabinet with two doors and a shelf
+    W, D, H, T = 800.0, 350.0, 700.0, 18.0
+    x0, x1, y0, y1 = -W / 2, W / 2, -D / 2, D / 2
+    boxes = [((x0, y0, 0), (x0 + T, y1, H)), ((x1 - T, y0, 0), (x1, y1, H)),
+             ((x0 + T, y0, 0), (x1 - T, y1, T)), ((x0 + T, y0, H - T), (x1 - T, y1, H)),
+             ((x0 + T, y0, 340), (x1 - T, y1, 358)), ((x0, y1, 0), (x1, y1 + 3, H)),
+             ((x0, y0 - T, 0), (-2, y0, H)), ((2, y0 - T, 0), (x1, y0, H))]
+    boxes += [((x - 12, y0 - T - 25, 48), (x + 12, y0 - T, 72)) for x in (-40.0, 40.0)]
+    analysis, kit = _kit_of(tmp_path, boxes, "wall-cabinet")
+    assert analysis.placed.up == "z"
+    names = sorted(p.name for p in kit.parts if not p.completed)
+    assert names.count("door") == 2 and names.count("shelf") == 1, names

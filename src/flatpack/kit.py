@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import logging
 import sys
@@ -10,6 +11,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from .errors import FabricationError, ParseError
+from .kitmodel import Diagnostic
 
 log = logging.getLogger(__name__)
 
@@ -22,7 +24,7 @@ def build_kit(model: str, options, config, *, material=None, timer=None, nest_op
     """
     from .infer import infer
     from .joints import join
-    from .pipeline import Timer, analyse, source_block
+    from .pipeline import Timer, analyse, other_stands, source_block
 
     timer = timer or Timer()
     if analysis is None:
@@ -41,17 +43,41 @@ def build_kit(model: str, options, config, *, material=None, timer=None, nest_op
         tried = "; ".join(f"{g}: {r}" for g, ok, r in parse.tried if not ok) if len(parse.tried) > 1 else ""
         raise ParseError(f"no derivation as {options.furniture_type if options.furniture_type != 'auto' else 'any known furniture type'}: {parse.reason}",
                          details="\n".join(x for x in (detail, tried) if x), stage="parse")
-    with timer.stage("infer"):
-        sized = infer(analysis, config, material)
-    with timer.stage("joints"):
-        kit = join(sized, config, name=Path(model).stem, source=source_block(analysis.placed))
     from .verify import check, problems
-    report = check(kit)
-    if not report["ok"]:
-        raise FabricationError("the parts found would not go together as a kit: "
-                               + problems(report, {p.id: p.label for p in kit.parts}),
-                               stage="joints",
-                               details=f"grammar {parse.grammar}: {parse.summary()}")
+
+    def assemble(a):
+        with timer.stage("infer"):
+            sized = infer(a, config, material)
+        with timer.stage("joints"):
+            k = join(sized, config, name=Path(model).stem, source=source_block(a.placed))
+        report = check(k)
+        return k, (None if report["ok"] else problems(report, {p.id: p.label for p in k.parts}))
+
+    kit, why = assemble(analysis)
+    if why is not None:
+        # another reading: with --type auto the next nearest type that parsed (a kitchen
+        # base cabinet on legs also parses as a table whose "drawers" reach the floor),
+        # then, with the up axis inferred, the model stood on its next best axes
+        for code, alt in itertools.chain(
+                (("I140", a) for a in analysis.runners_up),
+                (("I141", a) for a in other_stands(analysis, options, timer))):
+            alt_kit, alt_why = assemble(alt)
+            if alt_why is None:
+                if code == "I140":
+                    message = (f"made as {alt.parse.furniture_type} ({alt.parse.grammar}): as "
+                               f"{parse.furniture_type}, the nearest type by its proportions, "
+                               f"the parts would not go together ({why})")
+                else:
+                    message = (f"stood on {alt.placed.up} as {alt.parse.furniture_type}: on "
+                               f"{analysis.placed.up}, the best scoring up axis, the parts "
+                               f"would not go together ({why})")
+                note = Diagnostic(code=code, stage="parse", message=message)
+                analysis, kit = alt, replace(alt_kit, diagnostics=alt_kit.diagnostics + (note,))
+                break
+        else:
+            raise FabricationError("the parts found would not go together as a kit: " + why,
+                                   stage="joints",
+                                   details=f"grammar {parse.grammar}: {parse.summary()}")
     if nest_parts:
         from .nest import nest
         with timer.stage("nest"):

@@ -1781,22 +1781,27 @@ def load_builtin(name_or_type: str) -> list[Grammar]:
 
 
 def rank_results(candidates) -> ParseResult:
-    """The best of several parses, each given with the model size it was parsed at.
+    """The best of several parses, each given with the model size it was parsed at
+    (``ranked_results``' first)."""
+    return ranked_results(candidates)[0]
+
+
+def ranked_results(candidates) -> list[ParseResult]:
+    """Several parses, each given with the model size it was parsed at, best first.
 
     A parse that reaches S beats one that does not; among those that do, the model's
     proportions against real products of each type decide, then fewer completed parts,
     then the grammar's name (so the choice never depends on the order tried).  Among
-    failures the one that left fewest primitives unmatched is reported."""
+    failures the one that left fewest primitives unmatched comes first."""
     from .orient import proportion_distance
 
-    ok = [(r, size) for r, size in candidates if r.ok]
-    if ok:
-        def rank(pair):
-            r, size = pair
-            prop = proportion_distance(size, r.furniture_type) if r.furniture_type else 0.0
-            return (round(prop, 3), len(r.completed), r.grammar)
-        return min(ok, key=rank)[0]
-    return min((r for r, _ in candidates), key=lambda r: (len(r.unmatched), r.grammar))
+    def rank(pair):
+        r, size = pair
+        if not r.ok:
+            return (1, len(r.unmatched), 0.0, 0, r.grammar)
+        prop = proportion_distance(size, r.furniture_type) if r.furniture_type else 0.0
+        return (0, 0, round(prop, 3), len(r.completed), r.grammar)
+    return [r for r, _ in sorted(candidates, key=rank)]
 
 
 def parse(analysis, furniture_type: str = "auto", grammars: list[Grammar] | None = None,

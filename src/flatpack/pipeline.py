@@ -68,6 +68,9 @@ class Analysis:
     primitives: Primitives
     graphs: ContactGraphs
     parse: object | None = None  # parse.ParseResult once structural analysis ran
+    # with --type auto: the other types that parsed, nearest first (tried in turn when the
+    # chosen one's parts would not go together as a kit)
+    runners_up: tuple = ()
 
 
 def analyse(path: str | os.PathLike, options: AnalysisOptions, timer: Timer | None = None,
@@ -85,7 +88,7 @@ def analyse(path: str | os.PathLike, options: AnalysisOptions, timer: Timer | No
     if options.furniture_type != "auto" or not structural:
         return _analyse_as(mesh, options, options.furniture_type, timer, structural)
     from . import catalog
-    from .parse import rank_results
+    from .parse import ranked_results
 
     seen: dict = {}
     # every type as the model stands first; the next best up axes only when none parses
@@ -95,10 +98,12 @@ def analyse(path: str | os.PathLike, options: AnalysisOptions, timer: Timer | No
     if options.up == "auto" and not any(a.parse.ok for a in results):
         results = [_restand(mesh, options, t, a, timer, seen)
                    for t, a in zip(catalog.FURNITURE_TYPES, results)]
-    best = rank_results([(a.parse, a.placed.extents_mm) for a in results])
+    ranked = ranked_results([(a.parse, a.placed.extents_mm) for a in results])
+    best = ranked[0]
     chosen = next(a for a in results if a.parse is best)
     best.tried = [x for a in results for x in a.parse.tried]
-    return chosen
+    others = tuple(next(a for a in results if a.parse is r) for r in ranked[1:] if r.ok)
+    return replace(chosen, runners_up=others)
 
 
 def _analyse_as(mesh, options, furniture_type, timer, structural, seen=None) -> Analysis:
@@ -122,6 +127,23 @@ def _restand(mesh, options, furniture_type, result: Analysis, timer, seen) -> An
                      alt.placed.up)
             return alt
     return result
+
+
+def other_stands(result: Analysis, options: AnalysisOptions, timer: Timer):
+    """The analyses of ``result``'s model on its other up axes that give a derivation, in
+    the order they score, as each of the types that parsed (the chosen first): tried when
+    the parts of ``result`` would not go together (a closed wall cabinet laid on its side
+    parses, as two drawers over a divider that runs into the top)."""
+    if options.up != "auto" or result.parse is None:
+        return
+    for a in (result,) + tuple(result.runners_up):
+        ftype = a.parse.furniture_type
+        n = a.placed.up_alternatives
+        for rank in range(n + 1):
+            alt = _analyse_up(result.mesh, replace(options, up_rank=rank), ftype, timer, True,
+                              None, retry_budget_steps(max(rank, 1), n))
+            if alt.placed.up != a.placed.up and alt.parse.ok:
+                yield alt
 
 
 def _analyse_up(mesh, options, furniture_type, timer, structural, seen,
