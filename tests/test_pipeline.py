@@ -1031,6 +1031,29 @@ def test_a_cabinet_square_from_above_faces_the_end_its_knob_stands_out_at(turned
     assert placed.front == ("x" if turned else "-y"), placed.scale_evidence
 
 
+@pytest.mark.parametrize("turned", [False, True])
+def test_a_square_side_table_faces_the_drawer_in_its_apron(turned):
+    # a 500 mm square top overhanging its aprons by 20 mm all round, a drawer front between
+    # the front legs with a knob 25 mm proud: the top's edge stands out at every end as far
+    # as the knob, so only what lies under the top tells the front
+    W, T, H, L = 500.0, 25.0, 600.0, 40.0
+    a, b = -W / 2 + 20, W / 2 - 20
+    parts = [((-W / 2, -W / 2, H - T), (W / 2, W / 2, H))]
+    parts += [((x, y, 0), (x + L, y + L, H - T)) for x in (a, b - L) for y in (a, b - L)]
+    parts += [((a + L, b - 20, 475), (b - L, b, H - T)), ((a, a + L, 475), (a + 20, b - L, H - T)),
+              ((b - 20, a + L, 475), (b, b - L, H - T)),
+              ((a + L, a, 480), (b - L, a + 20, H - T - 3)),  # the drawer front
+              ((-12, a - 25, 514), (12, a, 538))]  # its knob
+    mesh = _box_soup(parts)
+    v = np.asarray(mesh.vertices, float)
+    if turned:  # a quarter turn about z: the drawer faces +x
+        v = v[:, [1, 0, 2]] * np.array([-1.0, 1.0, 1.0])
+    m = MeshInput(path="t.obj", sha256="", file_format="obj", vertices=frozen_array(v),
+                  faces=frozen_array(np.asarray(mesh.faces, np.int64)), units="mm")
+    placed = orient(m, OrientOptions(units="mm", up="z", furniture_type="table"))
+    assert placed.front == ("x" if turned else "-y"), placed.scale_evidence
+
+
 def _overhung_pedestal_desk(gen, W=1400.0, D=650.0, H=740.0, T=18.0):
     """A desk on a side panel and a three-drawer pedestal with a kick board, under a top
     15 mm over the carcass at the front and the back and 30 mm at the ends (z up, front

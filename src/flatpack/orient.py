@@ -64,6 +64,7 @@ PROUD_RATIO = 4.0  # an end whose outermost share is this many times smaller is 
 SQUARE_SHARE = 0.05  # horizontal extents this close: the shorter one says nothing of the front
 HANDLE_DEPTH = 0.05  # handles stand out at most this share of the largest extent ...
 PROUD_LAYER_SHARE = 0.02  # ... and fill under this share of the silhouette in each layer
+TOP_BAND = 0.1  # a tabletop lies in this share of a table's height, at the top
 # when the best up axis gives no derivation, the others are tried in the order they
 # score, up to this many, the grammar being the stronger evidence (a desk with a hutch
 # lying on its side scores close to standing; one lying on its back, its flat back up,
@@ -576,9 +577,13 @@ def choose_front(occ: np.ndarray, extents: np.ndarray, up: tuple[int, int],
         depth_axis = min(horiz, key=lambda b: (extents[b], b))
         why = "the shorter horizontal extent"
         other = a1 if depth_axis == a0 else a0
-        if (vertices is not None and extents[other] - extents[depth_axis]
-                <= SQUARE_SHARE * extents[other]
-                and not _handles_at(proud_shares(vertices, faces, depth_axis))
+        square = (vertices is not None
+                  and extents[other] - extents[depth_axis] <= SQUARE_SHARE * extents[other])
+        if square and furniture_type == "table":
+            # a table's top overhangs its ends alike, as far out as a drawer's knob stands:
+            # the handles are told by what lies under it
+            faces = _under_top(vertices, faces, up)
+        if (square and not _handles_at(proud_shares(vertices, faces, depth_axis))
                 and _handles_at(proud_shares(vertices, faces, other))):
             # square seen from above: the sides are no cue, the handles are (a side table's
             # drawer, a cube cabinet's door)
@@ -610,6 +615,14 @@ def choose_front(occ: np.ndarray, extents: np.ndarray, up: tuple[int, int],
             sign = 1
             why += f"; front and back alike, {axis_name(depth_axis, 1)} taken as the front"
     return (depth_axis, sign), why
+
+
+def _under_top(vertices: np.ndarray, faces: np.ndarray, up: tuple[int, int]) -> np.ndarray:
+    """The faces whose centres lie below the top TOP_BAND of the height (a tabletop's)."""
+    h = np.asarray(vertices, float)[:, up[0]] * up[1]
+    lo, hi = h[np.unique(faces)].min(), h[np.unique(faces)].max()
+    below = h[np.asarray(faces)].mean(axis=1) <= hi - TOP_BAND * (hi - lo)
+    return np.asarray(faces)[below] if below.any() else np.asarray(faces)
 
 
 def _handles_at(proud: dict) -> bool:
