@@ -1323,6 +1323,16 @@ def _hang_as_door(front: Draft, diags: list, code: str, why: str) -> None:
     _diag(diags, code, f"{why}; hung as a door", [front.key])
 
 
+def _between_legs(front: Draft, drafts: list[Draft]) -> bool:
+    """Does the front stand between two legs, one each side (within its thickness of its
+    edges), level with it?"""
+    slack = float(front.hi[1] - front.lo[1])
+    legs = [d for d in drafts if d.name == "leg" and d.lo[2] < front.centre[2] < d.hi[2]
+            and d.lo[1] <= front.hi[1] and d.hi[1] >= front.lo[1]]
+    return (any(abs(d.hi[0] - front.lo[0]) <= slack for d in legs)
+            and any(abs(d.lo[0] - front.hi[0]) <= slack for d in legs))
+
+
 def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
                      diags: list) -> None:
     walls = [d for d in drafts if d.name in WALLS]
@@ -1333,6 +1343,15 @@ def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
         left = [w for w in walls if w.hi[0] <= front.centre[0] and w.lo[2] < front.centre[2] < w.hi[2]]
         right = [w for w in walls if w.lo[0] >= front.centre[0] and w.lo[2] < front.centre[2] < w.hi[2]]
         if not left or not right:
+            if _between_legs(front, drafts):
+                # a drawer front in a table's apron, between two legs: no slide fits there
+                # without runners the model does not have; it is fixed as the apron it
+                # stands in, a false front, and still carries its handle
+                front.name, front.role = "apron", "apron"
+                front.evidence.append("no walls to run on: fixed between the legs")
+                _diag(diags, "W230", f"drawer front {front.key} has no walls to run on; fixed "
+                      "between the legs as a false front (no box made)", [front.key])
+                continue
             _diag(diags, "W230", f"drawer front {front.key} has no walls to run on; no box made",
                   [front.key])
             continue
