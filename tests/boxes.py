@@ -59,3 +59,35 @@ def box_mesh(lo, hi):
     f = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
                   [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]])
     return v, f
+
+
+def side_table_boxes(W: float = 500.0, T: float = 25.0, H: float = 600.0,
+                     L: float = 40.0) -> list:
+    """A square side table (mm, Z up, front -y): a top overhanging its aprons by 20 mm all
+    round, four L x L legs, three aprons, and a drawer front between the front legs (no
+    box drawn) with a knob 25 mm proud."""
+    a, b = -W / 2 + 20, W / 2 - 20
+    boxes = [((-W / 2, -W / 2, H - T), (W / 2, W / 2, H))]
+    boxes += [((x, y, 0), (x + L, y + L, H - T)) for x in (a, b - L) for y in (a, b - L)]
+    boxes += [((a + L, b - 20, 475), (b - L, b, H - T)), ((a, a + L, 475), (a + 20, b - L, H - T)),
+              ((b - 20, a + L, 475), (b, b - L, H - T)),
+              ((a + L, a, 480), (b - L, a + 20, H - T - 3)),  # the drawer front
+              ((-12, a - 25, 514), (12, a, 538))]  # its knob
+    return boxes
+
+
+def door_cabinet_boxes(W: float, D: float, H: float, z0: float = 0.0,
+                       shelf: bool = True, T: float = 18.0) -> list:
+    """A carcass W x D x H standing z0 up (mm, Z up, front -y): sides, bottom, top, a shelf
+    at 290 mm (or not), a 3 mm back, one overlay door and a knob 25 mm proud near its
+    right edge at mid-height of the shelf."""
+    y0, y1 = -D / 2, D / 2
+    boxes = [((-W / 2, y0, z0), (-W / 2 + T, y1, z0 + H)), ((W / 2 - T, y0, z0), (W / 2, y1, z0 + H)),
+             ((-W / 2 + T, y0, z0), (W / 2 - T, y1, z0 + T)),
+             ((-W / 2 + T, y0, z0 + H - T), (W / 2 - T, y1, z0 + H)),
+             ((-W / 2, y1, z0), (W / 2, y1 + 3, z0 + H)),
+             ((-W / 2, y0 - T, z0), (W / 2, y0, z0 + H)),
+             ((228, y0 - T - 25, z0 + 288), (252, y0 - T, z0 + 312))]
+    if shelf:
+        boxes.append(((-W / 2 + T, y0, z0 + 290), (W / 2 - T, y1, z0 + 308)))
+    return boxes

@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from boxes import side_table_boxes
 from conftest import EXAMPLES, example_generator
 from flatpack.config import load_config
 from flatpack.errors import InputError
@@ -788,14 +789,7 @@ def test_a_closed_wall_cabinet_first_laid_on_its_side_is_made_standing(tmp_path)
 def test_a_drawer_front_between_two_table_legs_with_no_walls_is_a_false_front(tmp_path):
     # a side table's drawer front stands in its front apron's place, between the legs; no
     # side panel is there for slides, so it is fixed between the legs and keeps its knob
-    W, T, H, L = 500.0, 25.0, 600.0, 40.0
-    a, b = -W / 2 + 20, W / 2 - 20
-    boxes = [((-W / 2, -W / 2, H - T), (W / 2, W / 2, H))]
-    boxes += [((x, y, 0), (x + L, y + L, H - T)) for x in (a, b - L) for y in (a, b - L)]
-    boxes += [((a + L, b - 20, 475), (b - L, b, H - T)), ((a, a + L, 475), (a + 20, b - L, H - T)),
-              ((b - 20, a + L, 475), (b, b - L, H - T)),
-              ((a + L, a, 480), (b - L, a + 20, H - T - 3)), ((-12, a - 25, 514), (12, a, 538))]
-    _, kit = _kit_of(tmp_path, boxes, "side-table", furniture_type="table")
+    _, kit = _kit_of(tmp_path, side_table_boxes(), "side-table", furniture_type="table")
     w230 = [d for d in kit.diagnostics if d.code == "W230"]
     assert len(w230) == 1 and "false front" in w230[0].message
     front = next(p for p in kit.parts if p.id in w230[0].parts)

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from boxes import door_cabinet_boxes, side_table_boxes
 from conftest import EXAMPLES, SHARED, example_generator, manifest, needs_shared
 from flatpack import catalog
 from flatpack.mesh_io import load_mesh
@@ -990,16 +991,9 @@ def test_a_cabinet_with_a_knob_stands_on_its_bottom_and_faces_its_door(deep, hig
     # count as the face's cover, or the front looks as open as a cabinet's underside on
     # legs, and the cabinet is laid on its back.  Legs seen from below stay legs (on four
     # 100 mm legs).  A closed cube is left out: nothing but its knob tells its sides apart
-    W, H, T = 600.0, high, 18.0
-    z0 = 100.0 if legs else 0.0
+    W, z0 = 600.0, (100.0 if legs else 0.0)
     y0, y1 = -deep / 2, deep / 2
-    parts = [((-W / 2, y0, z0), (-W / 2 + T, y1, z0 + H)), ((W / 2 - T, y0, z0), (W / 2, y1, z0 + H)),
-             ((-W / 2 + T, y0, z0), (W / 2 - T, y1, z0 + T)),
-             ((-W / 2 + T, y0, z0 + H - T), (W / 2 - T, y1, z0 + H)),
-             ((-W / 2 + T, y0, z0 + 290), (W / 2 - T, y1, z0 + 308)),
-             ((-W / 2, y1, z0), (W / 2, y1 + 3, z0 + H)),
-             ((-W / 2, y0 - T, z0), (W / 2, y0, z0 + H)),
-             ((228, y0 - T - 25, z0 + 288), (252, y0 - T, z0 + 312))]
+    parts = door_cabinet_boxes(W, deep, high, z0)
     if z0:
         parts += [((x, y, 0), (x + 40, y + 40, z0)) for x in (-W / 2, W / 2 - 40)
                   for y in (y0, y1 - 40)]
@@ -1015,20 +1009,8 @@ def test_a_cabinet_with_a_knob_stands_on_its_bottom_and_faces_its_door(deep, hig
 def test_a_cabinet_square_from_above_faces_the_end_its_knob_stands_out_at(turned):
     # 600 wide, 580 deep with its door: the knob makes the depth the longer extent, so the
     # shorter one says nothing; the knob standing proud at one end of the other axis does
-    W, D, H, T = 600.0, 580.0, 600.0, 18.0
-    y0, y1 = -D / 2, D / 2
-    parts = [((-W / 2, y0, 0), (-W / 2 + T, y1, H)), ((W / 2 - T, y0, 0), (W / 2, y1, H)),
-             ((-W / 2 + T, y0, 0), (W / 2 - T, y1, T)), ((-W / 2 + T, y0, H - T), (W / 2 - T, y1, H)),
-             ((-W / 2, y1, 0), (W / 2, y1 + 3, H)), ((-W / 2, y0 - T, 0), (W / 2, y0, H)),
-             ((228, y0 - T - 25, 288), (252, y0 - T, 312))]
-    mesh = _box_soup(parts)
-    v = np.asarray(mesh.vertices, float)
-    if turned:  # a quarter turn about z: the door faces +x
-        v = v[:, [1, 0, 2]] * np.array([-1.0, 1.0, 1.0])
-    m = MeshInput(path="c.obj", sha256="", file_format="obj", vertices=frozen_array(v),
-                  faces=frozen_array(np.asarray(mesh.faces, np.int64)), units="mm")
-    placed = orient(m, OrientOptions(units="mm", up="z", furniture_type="cabinet"))
-    assert placed.front == ("x" if turned else "-y"), placed.scale_evidence
+    parts = door_cabinet_boxes(600.0, 580.0, 600.0, shelf=False)
+    assert _front_turned(parts, turned, "cabinet") == ("x" if turned else "-y")
 
 
 @pytest.mark.parametrize("turned", [False, True])
@@ -1036,22 +1018,19 @@ def test_a_square_side_table_faces_the_drawer_in_its_apron(turned):
     # a 500 mm square top overhanging its aprons by 20 mm all round, a drawer front between
     # the front legs with a knob 25 mm proud: the top's edge stands out at every end as far
     # as the knob, so only what lies under the top tells the front
-    W, T, H, L = 500.0, 25.0, 600.0, 40.0
-    a, b = -W / 2 + 20, W / 2 - 20
-    parts = [((-W / 2, -W / 2, H - T), (W / 2, W / 2, H))]
-    parts += [((x, y, 0), (x + L, y + L, H - T)) for x in (a, b - L) for y in (a, b - L)]
-    parts += [((a + L, b - 20, 475), (b - L, b, H - T)), ((a, a + L, 475), (a + 20, b - L, H - T)),
-              ((b - 20, a + L, 475), (b, b - L, H - T)),
-              ((a + L, a, 480), (b - L, a + 20, H - T - 3)),  # the drawer front
-              ((-12, a - 25, 514), (12, a, 538))]  # its knob
+    assert _front_turned(side_table_boxes(), turned, "table") == ("x" if turned else "-y")
+
+
+def _front_turned(parts, turned: bool, ftype: str) -> str:
+    """The front orient finds for the boxes (mm, Z up given), turned a quarter about z
+    (what faced -y then faces +x) when ``turned``."""
     mesh = _box_soup(parts)
     v = np.asarray(mesh.vertices, float)
-    if turned:  # a quarter turn about z: the drawer faces +x
+    if turned:
         v = v[:, [1, 0, 2]] * np.array([-1.0, 1.0, 1.0])
     m = MeshInput(path="t.obj", sha256="", file_format="obj", vertices=frozen_array(v),
                   faces=frozen_array(np.asarray(mesh.faces, np.int64)), units="mm")
-    placed = orient(m, OrientOptions(units="mm", up="z", furniture_type="table"))
-    assert placed.front == ("x" if turned else "-y"), placed.scale_evidence
+    return orient(m, OrientOptions(units="mm", up="z", furniture_type=ftype)).front
 
 
 def _overhung_pedestal_desk(gen, W=1400.0, D=650.0, H=740.0, T=18.0):
