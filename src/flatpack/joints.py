@@ -667,7 +667,7 @@ class Joiner:
                             # the bolt would run into another joint's hole (a leg set in
                             # under the cam housings of the bottom's joints to the sides):
                             # the leg is screwed on with a mounting plate instead
-                            self.sink.what = f"plate-screw-4x16 of {a.key} to {b.key}"
+                            self.sink.what = f"{PLATE_SCREW} of {a.key} to {b.key}"
                             cid, _ = self.screwed(PLATE_SCREW, a, b, j.axis, j.side)
                             if cid:
                                 self.sink.notes.append(

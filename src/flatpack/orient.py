@@ -581,7 +581,7 @@ def choose_front(occ: np.ndarray, extents: np.ndarray, up: tuple[int, int],
                   and extents[other] - extents[depth_axis] <= SQUARE_SHARE * extents[other])
         if square and furniture_type == "table":
             # a table's top overhangs its ends alike, as far out as a drawer's knob stands:
-            # the handles are told by what lies under it
+            # the handles are told by what lies under it (here and for the sign below)
             faces = _under_top(vertices, faces, up)
         if (square and not _handles_at(proud_shares(vertices, faces, depth_axis))
                 and _handles_at(proud_shares(vertices, faces, other))):

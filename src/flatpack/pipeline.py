@@ -136,13 +136,20 @@ def other_stands(result: Analysis, options: AnalysisOptions, timer: Timer):
     parses, as two drawers over a divider that runs into the top)."""
     if options.up != "auto" or result.parse is None:
         return
-    for a in (result,) + tuple(result.runners_up):
+    done = (result,) + tuple(result.runners_up)
+    # the stands already voxelized and lexed are not lexed again
+    seen = {np.asarray(a.placed.model_to_kit).round(9).tobytes(): (a.grid, a.primitives, a.graphs)
+            for a in done}
+    for a in done:
         ftype = a.parse.furniture_type
         n = a.placed.up_alternatives
         for rank in range(n + 1):
-            alt = _analyse_up(result.mesh, replace(options, up_rank=rank), ftype, timer, True,
-                              None, retry_budget_steps(max(rank, 1), n))
-            if alt.placed.up != a.placed.up and alt.parse.ok:
+            opts = replace(options, up_rank=rank)
+            if _analyse_up(result.mesh, opts, ftype, timer, False, seen).placed.up == a.placed.up:
+                continue  # the stand that would not go together
+            alt = _analyse_up(result.mesh, opts, ftype, timer, True, seen,
+                              retry_budget_steps(max(rank, 1), n))
+            if alt.parse.ok:
                 yield alt
 
 
