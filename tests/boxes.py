@@ -62,16 +62,18 @@ def box_mesh(lo, hi):
 
 
 def side_table_boxes(W: float = 500.0, T: float = 25.0, H: float = 600.0,
-                     L: float = 40.0) -> list:
+                     L: float = 40.0, side_aprons: bool = True) -> list:
     """A square side table (mm, Z up, front -y): a top overhanging its aprons by 20 mm all
-    round, four L x L legs, three aprons, and a drawer front between the front legs (no
-    box drawn) with a knob 25 mm proud."""
+    round, four L x L legs, a back apron and (``side_aprons``) two 20 mm side aprons flush
+    with the legs' outer faces, and a drawer front between the front legs (no box drawn)
+    with a knob 25 mm proud."""
     a, b = -W / 2 + 20, W / 2 - 20
     boxes = [((-W / 2, -W / 2, H - T), (W / 2, W / 2, H))]
     boxes += [((x, y, 0), (x + L, y + L, H - T)) for x in (a, b - L) for y in (a, b - L)]
-    boxes += [((a + L, b - 20, 475), (b - L, b, H - T)), ((a, a + L, 475), (a + 20, b - L, H - T)),
-              ((b - 20, a + L, 475), (b, b - L, H - T)),
-              ((a + L, a, 480), (b - L, a + 20, H - T - 3)),  # the drawer front
+    boxes += [((a + L, b - 20, 475), (b - L, b, H - T))]
+    if side_aprons:
+        boxes += [((a, a + L, 475), (a + 20, b - L, H - T)), ((b - 20, a + L, 475), (b, b - L, H - T))]
+    boxes += [((a + L, a, 480), (b - L, a + 20, H - T - 3)),  # the drawer front
               ((-12, a - 25, 514), (12, a, 538))]  # its knob
     return boxes
 

@@ -786,13 +786,48 @@ def test_a_closed_wall_cabinet_first_laid_on_its_side_is_made_standing(tmp_path)
     assert names.count("door") == 2 and names.count("shelf") == 1, names
 
 
-def test_a_drawer_front_between_two_table_legs_with_no_walls_is_a_false_front(tmp_path):
-    # a side table's drawer front stands in its front apron's place, between the legs; no
-    # side panel is there for slides, so it is fixed between the legs and keeps its knob
+def test_a_drawer_in_a_table_apron_runs_on_slides_on_spacers_on_the_side_aprons(tmp_path):
+    # a side table's drawer front stands in its front apron's place, between the legs, with
+    # no box drawn.  The side aprons, flush with the 40 mm legs' outer faces, lie 22 mm
+    # outside the opening (18 mm stock): a 22 mm solid spacer on each takes the slide at the
+    # opening's edge, glued and screwed through from inside, and the box runs between them
     _, kit = _kit_of(tmp_path, side_table_boxes(), "side-table", furniture_type="table")
+    assert not [d for d in kit.diagnostics if d.code.startswith("W23")], kit.diagnostics
+    by = {p.id: p for p in kit.parts}
+    names = sorted(p.name for p in kit.parts if p.completed)
+    assert names == ["drawer-back", "drawer-bottom"] + ["drawer-side"] * 2 + \
+        ["slide"] * 2 + ["slide-spacer"] * 2, names
+    spacers = [p for p in kit.parts if p.name == "slide-spacer"]
+    assert all(p.thickness_mm == 22.0 and p.supply == "solid" for p in spacers)
+    for sp in spacers:
+        held = [c for c in kit.connectors if sp.id in c.parts]
+        kinds = sorted({(c.type, by[next(x for x in c.parts if x != sp.id)].name) for c in held})
+        assert kinds == [("screw-4x30", "apron"), ("slide-screw-3.5x16", "slide")], kinds
+        # the screw runs through the spacer, not through the apron's visible outer face
+        into = {h.through for h in sp.holes if h.connector in
+                {c.id for c in held if c.type == "screw-4x30"}}
+        apron = by[next(x for c in held if c.type == "screw-4x30" for x in c.parts if x != sp.id)]
+        out = {h.through for h in apron.holes if h.connector in
+               {c.id for c in held if c.type == "screw-4x30"}}
+        assert into == {True} and out == {False}
+    # the box goes through the opening between the front legs, clear of them
+    legs = [p for p in kit.parts if p.name == "leg"]
+    box = [p for p in kit.parts if p.name in ("drawer-side", "drawer-back", "drawer-bottom")]
+    inner = (max(p.box_kit()[1][0] for p in legs if p.box_kit()[1][0] < 0),
+             min(p.box_kit()[0][0] for p in legs if p.box_kit()[0][0] > 0))
+    assert inner[0] + 13 <= min(p.box_kit()[0][0] for p in box) + 0.05
+    assert max(p.box_kit()[1][0] for p in box) <= inner[1] - 13 + 0.05
+
+
+def test_a_drawer_front_between_two_table_legs_with_no_side_aprons_is_a_false_front(tmp_path):
+    # with no side panel or side apron either side there is nothing for slides, so it is
+    # fixed between the legs and keeps its knob, screwed on from behind
+    _, kit = _kit_of(tmp_path, side_table_boxes(side_aprons=False), "side-table",
+                     furniture_type="table")
     w230 = [d for d in kit.diagnostics if d.code == "W230"]
     assert len(w230) == 1 and "false front" in w230[0].message
     front = next(p for p in kit.parts if p.id in w230[0].parts)
     assert front.name == "apron"
     handle = next(p for p in kit.parts if p.name == "handle")
-    assert any(set(c.parts) == {front.id, handle.id} for c in kit.connectors)
+    held = [c for c in kit.connectors if set(c.parts) == {front.id, handle.id}]
+    assert [c.type for c in held] == ["handle-screw-m4"]

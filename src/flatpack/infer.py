@@ -1323,14 +1323,62 @@ def _hang_as_door(front: Draft, diags: list, code: str, why: str) -> None:
     _diag(diags, code, f"{why}; hung as a door", [front.key])
 
 
-def _between_legs(front: Draft, drafts: list[Draft]) -> bool:
-    """Does the front stand between two legs, one each side (within its thickness of its
-    edges), level with it?"""
+def _between_legs(front: Draft, drafts: list[Draft]) -> tuple[Draft, Draft] | None:
+    """The two legs the front stands between, one each side (within its thickness of its
+    edges), level with it: (left, right), or None."""
     slack = float(front.hi[1] - front.lo[1])
     legs = [d for d in drafts if d.name == "leg" and d.lo[2] < front.centre[2] < d.hi[2]
             and d.lo[1] <= front.hi[1] and d.hi[1] >= front.lo[1]]
-    return (any(abs(d.hi[0] - front.lo[0]) <= slack for d in legs)
-            and any(abs(d.lo[0] - front.hi[0]) <= slack for d in legs))
+    left = [d for d in legs if abs(d.hi[0] - front.lo[0]) <= slack]
+    right = [d for d in legs if abs(d.lo[0] - front.hi[0]) <= slack]
+    if not left or not right:
+        return None
+    return max(left, key=lambda d: d.hi[0]), min(right, key=lambda d: d.lo[0])
+
+
+@dataclass
+class _Run:
+    """What a drawer's slide is screwed to on one side: a wall, or a side apron with a
+    spacer strip ``spacer_mm`` thick on it; ``mount`` is the x of the slide's outer face."""
+
+    wall: Draft
+    mount: float
+    spacer_mm: float = 0.0
+
+
+SPACER_MIN_MM = 15.0  # solid stock's thinnest strip; holds the slide's 10 mm screws
+SPACER_MAX_MM = 24.0  # a 4 x 30 screw through it still bites 6 mm into the apron
+
+
+def _apron_runs(front: Draft, drafts: list[Draft]) -> tuple[_Run, _Run] | None:
+    """A drawer front in a table's front apron, between two legs: the side aprons its
+    drawer runs between, one each side at its height, running back from the legs.  The
+    slides go on the aprons; where an apron's inner face lies outside the opening (the
+    legs stand in from it), a solid spacer strip on the apron brings the slide to the
+    opening's edge, at least SPACER_MIN_MM thick.  None when the front stands between no
+    legs, a side has no apron, or a spacer would need to be thicker than SPACER_MAX_MM."""
+    legs = _between_legs(front, drafts)
+    if legs is None:
+        return None
+    zc, y0 = front.centre[2], front.hi[1]
+    aprons = [d for d in drafts if d.name == "apron" and d is not front and d.thin_axis == 0
+              and d.lo[2] < zc < d.hi[2] and d.hi[1] > y0 + 100
+              and d.lo[1] <= max(legs[0].hi[1], legs[1].hi[1]) + 1]
+    runs = []
+    for leg, sign in zip(legs, (1, -1)):
+        edge = leg.hi[0] if sign > 0 else leg.lo[0]
+        side = [d for d in aprons if sign * (edge - (d.hi[0] if sign > 0 else d.lo[0])) >= -1]
+        if not side:
+            return None
+        wall = max(side, key=lambda d: sign * (d.hi[0] if sign > 0 else d.lo[0]))
+        inner = float(wall.hi[0] if sign > 0 else wall.lo[0])
+        gap = sign * (edge - inner)
+        # whole millimetres, rounded up so the slide never stands in front of the leg
+        t = 0.0 if gap < 1.0 else max(SPACER_MIN_MM, float(math.ceil(gap - 0.01)))
+        if t > SPACER_MAX_MM:
+            return None
+        runs.append(_Run(wall, inner + sign * t, t))
+    return runs[0], runs[1]
 
 
 def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
@@ -1342,24 +1390,35 @@ def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
     for front in [d for d in drafts if d.name == "drawer"]:
         left = [w for w in walls if w.hi[0] <= front.centre[0] and w.lo[2] < front.centre[2] < w.hi[2]]
         right = [w for w in walls if w.lo[0] >= front.centre[0] and w.lo[2] < front.centre[2] < w.hi[2]]
-        if not left or not right:
-            if _between_legs(front, drafts):
-                # a drawer front in a table's apron, between two legs: no slide fits there
-                # without runners the model does not have; it is fixed as the apron it
-                # stands in, a false front, and still carries its handle
-                front.name, front.role = "apron", "apron"
-                front.evidence.append("no walls to run on: fixed between the legs")
-                _diag(diags, "W230", f"drawer front {front.key} has no walls to run on; fixed "
-                      "between the legs as a false front (no box made)", [front.key])
-                continue
-            _diag(diags, "W230", f"drawer front {front.key} has no walls to run on; no box made",
-                  [front.key])
-            continue
-        wl = max(left, key=lambda w: w.hi[0])
-        wr = min(right, key=lambda w: w.lo[0])
-        x0, x1 = wl.hi[0] + SLIDE_CLEARANCE_MM, wr.lo[0] - SLIDE_CLEARANCE_MM
         y0 = front.hi[1]
-        back_y = min([b.lo[1] for b in backs] + [max(wl.hi[1], wr.hi[1])])
+        if left and right:
+            wl = max(left, key=lambda w: w.hi[0])
+            wr = min(right, key=lambda w: w.lo[0])
+            rl, rr = _Run(wl, float(wl.hi[0])), _Run(wr, float(wr.lo[0]))
+            rear = backs
+        else:
+            runs = _apron_runs(front, drafts)
+            if runs is None:
+                if _between_legs(front, drafts):
+                    # a drawer front in a table's apron, between two legs, with no side
+                    # aprons to run on: it is fixed as the apron it stands in, a false
+                    # front, and still carries its handle
+                    front.name, front.role = "apron", "apron"
+                    front.evidence.append("no walls or side aprons to run on: fixed between the legs")
+                    _diag(diags, "W230", f"drawer front {front.key} has no walls or side aprons "
+                          "to run on; fixed between the legs as a false front (no box made)",
+                          [front.key])
+                    continue
+                _diag(diags, "W230", f"drawer front {front.key} has no walls to run on; no box "
+                      "made", [front.key])
+                continue
+            rl, rr = runs
+            wl, wr = rl.wall, rr.wall
+            # the apron across the back of the frame, behind the drawer
+            rear = [d for d in drafts if d.name == "apron" and d.thin_axis == 1
+                    and d.lo[1] > y0 and d.lo[0] < rr.mount and d.hi[0] > rl.mount]
+        x0, x1 = rl.mount + SLIDE_CLEARANCE_MM, rr.mount - SLIDE_CLEARANCE_MM
+        back_y = min([b.lo[1] for b in rear] + [max(wl.hi[1], wr.hi[1])])
         depth_room = back_y - y0 - DRAWER_DEPTH_CLEARANCE_MM
         slide = math.floor(depth_room / SLIDE_STEP_MM) * SLIDE_STEP_MM
         slide = min(max(slide, 254.0), 711.2)
@@ -1369,6 +1428,7 @@ def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
                           f"{x1 - x0:.0f} mm between the slides)")
             continue
         side_mat = config.material(config.stock["drawer_box"])
+        solid = config.material(config.stock["solid"])
         bot_mat = config.material(config.stock["drawer_bottom"])
         ts, tb = side_mat.thickness_mm, bot_mat.thickness_mm
         # the opening: from the panel below to the panel above, within the front's height
@@ -1412,10 +1472,31 @@ def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
                    Joint(sl.key, bt.key, 2, 1, "drawer box"), Joint(sr.key, bt.key, 2, 1, "drawer box"),
                    Joint(bk.key, bt.key, 2, 1, "drawer box")]
         # the slides: bought parts between the box sides and the walls
-        for qual, lo, hi, wall in (("left", [wl.hi[0], y0, z0 + box_h / 2 - 22.5],
-                                    [x0, y0 + slide, z0 + box_h / 2 + 22.5], wl),
-                                   ("right", [x1, y0, z0 + box_h / 2 - 22.5],
-                                    [wr.lo[0], y0 + slide, z0 + box_h / 2 + 22.5], wr)):
+        zs = z0 + box_h / 2
+        for qual, lo, hi, run in (("left", [rl.mount, y0, zs - 22.5], [x0, y0 + slide, zs + 22.5], rl),
+                                  ("right", [x1, y0, zs - 22.5], [rr.mount, y0 + slide, zs + 22.5], rr)):
+            sign = 1 if qual == "left" else -1
+            wall = run.wall
+            if run.spacer_mm:
+                # a solid strip on the apron, as long as the apron runs beside the slide and
+                # 10 mm taller than it each way, its face at the slide's
+                face = run.mount - sign * run.spacer_mm
+                sp = Draft(key=f"g{g}", name="slide-spacer", role="slide-spacer",
+                           lo=np.array([min(face, run.mount), max(y0, float(wall.lo[1])),
+                                        max(zs - 32.5, float(wall.lo[2]))]),
+                           hi=np.array([max(face, run.mount), min(y0 + slide, float(wall.hi[1])),
+                                        min(zs + 32.5, float(wall.hi[2]))]),
+                           thin_axis=0, completed=True, supply="solid", material=solid.name,
+                           qualifier=qual, parent=front.key)
+                sp.section_mm = (run.spacer_mm, float(sp.hi[2] - sp.lo[2]))
+                sp.thickness_mm = run.spacer_mm
+                sp.evidence.append(f"spacer {run.spacer_mm:g} mm: the side apron's inner face "
+                                   "lies outside the opening between the legs; the slide goes on "
+                                   "the spacer, at the opening's edge (expert rule)")
+                g += 1
+                drafts.append(sp)
+                joints.append(Joint(wall.key, sp.key, 0, -sign, "slide"))
+                wall = sp
             d = Draft(key=f"g{g}", name="slide", role="slide", lo=np.array(lo, float),
                       hi=np.array(hi, float), thin_axis=0, completed=True, supply="purchased",
                       material="purchased", qualifier=qual, parent=front.key,
@@ -1423,7 +1504,7 @@ def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
             d.evidence.append(f"ball-bearing slide {slide:.0f} mm (2 in steps, hardware.csv)")
             g += 1
             drafts.append(d)
-            joints.append(Joint(d.key, wall.key, 0, 1 if qual == "left" else -1, "slide"))
+            joints.append(Joint(d.key, wall.key, 0, sign, "slide"))
             box_side = sl if qual == "left" else sr
             joints.append(Joint(d.key, box_side.key, 0, -1 if qual == "left" else 1, "slide"))
         front.evidence.append(f"drawer box of {len(made)} parts generated behind it")
@@ -1771,7 +1852,9 @@ def _split_fronts(step: list[str], by: dict) -> list[list[str]]:
     rest, slides, doors, drawers, handles = [], [], [], {}, []
     for k in step:
         d = by[k]
-        if d.name == "slide":
+        if d.name == "slide-spacer":
+            slides.insert(0, k)
+        elif d.name == "slide":
             slides.append(k)
         elif d.name == "handle":
             handles.append(k)
