@@ -105,6 +105,34 @@ def test_billy_height_and_scales_inside_real_products():
             assert abs(p.scale_mm_per_unit - np.sqrt(s_min * s_max)) <= 0.01 * p.scale_mm_per_unit
 
 
+def _nightstand_boxes() -> list:
+    """A nightstand 450 x 400 x 600 (mm, Z up, front -y) on four 40 mm legs 150 tall: a
+    carcass with a drawer over an open shelf and a knob."""
+    W, D, T = 450.0, 400.0, 18.0
+    x0, x1, y0, y1 = -W / 2, W / 2, -D / 2, D / 2
+    boxes = [((x, y, 0), (x + 40, y + 40, 150)) for x in (x0 + 20, x1 - 60) for y in (y0 + 20, y1 - 60)]
+    boxes += [((x0, y0, 150), (x0 + T, y1, 600)), ((x1 - T, y0, 150), (x1, y1, 600)),
+              ((x0 + T, y0, 150), (x1 - T, y1, 150 + T)), ((x0 + T, y0, 600 - T), (x1 - T, y1, 600)),
+              ((x0 + T, y0, 400), (x1 - T, y1, 400 + T)), ((x0, y1, 150), (x1, y1 + 3, 600)),
+              ((x0, y0 - T, 420), (x1, y0, 600)), ((-12, y0 - T - 25, 500), (12, y0 - T, 524))]
+    return boxes
+
+
+@pytest.mark.parametrize("units, mm", [(1.0, 1.0), (0.1, 10.0), (1 / 25.4, 25.4)])
+def test_a_small_cabinet_drawn_in_a_whole_unit_is_read_in_that_unit(units, mm):
+    # the products nearest a nightstand's proportions are 1.8 times its size; drawn in mm,
+    # cm or inches it reads as real furniture in that unit, and only there (in cm it
+    # also reads as a cabinet in inches, 1 m deep: no cabinet's typical size)
+    mesh = trimesh.util.concatenate([trimesh.creation.box(bounds=np.array(b) * units)
+                                     for b in _nightstand_boxes()])
+    m = MeshInput(path="nightstand.obj", sha256="", file_format="obj",
+                  vertices=frozen_array(np.asarray(mesh.vertices, float)),
+                  faces=frozen_array(np.asarray(mesh.faces, np.int64)), units="none")
+    p = orient(m, OrientOptions(furniture_type="cabinet"))
+    assert abs(p.scale_mm_per_unit - mm) <= 1e-6 * mm, p.scale_evidence
+    assert np.allclose(sorted(p.extents_mm), sorted([450.0, 446.0, 600.0]), atol=1.0)
+
+
 @pytest.mark.parametrize("name, up, front", [("desk-hutch-doors.obj", "z", "-y"),
                                              ("desk-hutch.obj", "y", "z"),
                                              ("desk-pedestal-hutch.obj", "z", "x")])

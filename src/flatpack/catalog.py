@@ -105,10 +105,13 @@ def part_examples(part_type: str | None = None) -> tuple[PartExample, ...]:
     return tuple(out)
 
 
-def size_range(furniture_type: str) -> tuple[np.ndarray, np.ndarray]:
-    """Min and max (width, depth, height) in mm over the products of a type."""
+def size_range(furniture_type: str, share: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Min and max (width, depth, height) in mm over the products of a type; with
+    ``share``, the share-th and (1 - share)-th quantiles instead (the typical sizes)."""
     rows = products(furniture_type)
     w = np.array([p.width_mm for p in rows])
     d = np.array([p.depth_mm for p in rows if p.depth_mm])
     h = np.array([p.height_mm for p in rows])
-    return np.array([w.min(), d.min(), h.min()]), np.array([w.max(), d.max(), h.max()])
+    q = [100 * share, 100 * (1 - share)]
+    lo, hi = zip(*(np.percentile(a, q) for a in (w, d, h)))
+    return np.array(lo), np.array(hi)

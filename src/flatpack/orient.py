@@ -54,6 +54,7 @@ _SECTION_SHARP = 1.2
 # from CAD and printing where +Z is up.  OBJ and DAE have no convention (both
 # are common), so the geometry alone decides for them.
 PRIOR_WEIGHT = 0.6
+TYPICAL_SHARE = 0.02  # a size typical of a type: within its products' 2nd-98th percentiles
 # a difference in top height between the two ends of the depth axis, as a share
 # of the height, that reads as a hutch or upper cabinet standing at the back
 STEP_SHARE = 0.25
@@ -876,14 +877,24 @@ def _scale(mesh, options, ext_kit, notes, table_h: float):
         s = float(np.sqrt(s_min * s_max))
         notes.append(f"no real {type_hint} has these proportions; the scale keeps the size "
                      "as close to the range of real products as it can")
+    t_lo, t_hi = catalog.size_range(type_hint, TYPICAL_SHARE)
+    readings = []
     for unit, mm in UNIT_MM.items():
         size = np.array([ext_kit[0], ext_kit[1], dims[2]]) * mm
         if type_hint == "table":
             size = np.array([max(size[0], size[1]), min(size[0], size[1]), size[2]])
-        in_range = bool(np.all(size >= lo) and np.all(size <= hi))
-        # a size that reads as real furniture in a whole unit beats the proportion fit,
-        # whose products of one shape vary in size by a third either way
-        if in_range and abs(math.log(mm / s)) < math.log(1.3):
+        if np.all(size >= lo) and np.all(size <= hi):
+            typical = bool(np.all(size >= t_lo) and np.all(size <= t_hi))
+            readings.append((not typical, abs(math.log(mm / s)), unit, mm))
+    # A size that reads as real furniture in a whole unit beats the proportion fit, whose
+    # products of one shape vary in size by half either way (a nightstand drawn in mm fits
+    # cabinets 1.8 times its size).  A model normalised to about one unit (shape
+    # benchmarks: PSB's are 0.95 across) reads as furniture in no unit but metres, where it
+    # always does: metres must also agree with the fit within a third.  Of several units
+    # (cm and inches), one whose size is typical of the type (within the middle 96% of its
+    # products' sizes) goes first, then the one nearer the fit.
+    for _, dist, unit, mm in sorted(readings):
+        if unit != "m" or dist < math.log(1.3):
             notes.append(f"the size fits real {type_hint}s when read as {unit}")
             return mm, "inferred", "none", [f"read as {unit}"] + ev[:3], type_hint
     return s, "inferred", "none", [f"scale from {len(ev)} nearest products"] + ev, type_hint
