@@ -93,3 +93,17 @@ def door_cabinet_boxes(W: float, D: float, H: float, z0: float = 0.0,
     if shelf:
         boxes.append(((-W / 2 + T, y0, z0 + 290), (W / 2 - T, y1, z0 + 308)))
     return boxes
+
+
+def carcass_boxes(W: float, D: float, H: float, z0: float = 0.0, shelves=(), dividers=(),
+                  T: float = 18.0) -> list:
+    """A carcass W x D x H standing z0 up (mm, Z up, front -y): sides, top and bottom
+    between them, a 3 mm back, shelves (heights above z0) across the whole inner width and
+    dividers (x of their mid-planes) from the bottom to the top."""
+    x0, x1, y0, y1 = -W / 2, W / 2, -D / 2, D / 2
+    boxes = [((x0, y0, z0), (x0 + T, y1, z0 + H)), ((x1 - T, y0, z0), (x1, y1, z0 + H)),
+             ((x0 + T, y0, z0 + H - T), (x1 - T, y1, z0 + H)), ((x0 + T, y0, z0), (x1 - T, y1, z0 + T)),
+             ((x0, y1, z0), (x1, y1 + 3, z0 + H))]
+    boxes += [((x0 + T, y0, z0 + z), (x1 - T, y1, z0 + z + T)) for z in shelves]
+    boxes += [((x - T / 2, y0, z0 + T), (x + T / 2, y1, z0 + H - T)) for x in dividers]
+    return boxes

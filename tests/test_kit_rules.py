@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from boxes import side_table_boxes
+from boxes import carcass_boxes, side_table_boxes
 from conftest import EXAMPLES, example_generator
 from flatpack.config import load_config
 from flatpack.errors import InputError
@@ -831,3 +831,38 @@ def test_a_drawer_front_between_two_table_legs_with_no_side_aprons_is_a_false_fr
     handle = next(p for p in kit.parts if p.name == "handle")
     held = [c for c in kit.connectors if set(c.parts) == {front.id, handle.id}]
     assert [c.type for c in held] == ["handle-screw-m4"]
+
+
+def test_holes_from_both_faces_of_a_divider_do_not_meet(tmp_path):
+    # a TV unit on a plinth: two drawers side by side over a divider, a shelf each side of
+    # it at one height.  The slides and the shelf pins on the divider's two faces would
+    # have their holes meet inside its 18 mm: the second face's go half a System 32
+    # pitch (16 mm) along, and every hole is made
+    W, D = 1200.0, 400.0
+    boxes = carcass_boxes(W, D, 390.0, z0=60.0, shelves=(180.0,), dividers=(0.0,))
+    boxes.append(((-W / 2 + 18, -D / 2, 0), (W / 2 - 18, -D / 2 + 18, 60)))  # the plinth
+    for a, b in ((-W / 2, -2.0), (2.0, W / 2)):
+        boxes.append(((a, -D / 2 - 18, 260), (b, -D / 2, 450)))
+        boxes.append((((a + b) / 2 - 60, -D / 2 - 43, 350), ((a + b) / 2 + 60, -D / 2 - 18, 362)))
+    _, kit = _kit_of(tmp_path, boxes, "tv-unit", furniture_type="cabinet")
+    assert not [d for d in kit.diagnostics if d.code == "W301"], kit.diagnostics
+    divider = next(p for p in kit.parts if p.name == "divider")
+    by = {c.id: c for c in kit.connectors}
+    faces = {}
+    for h in divider.holes:
+        if by[h.connector].type in ("shelf-pin-5", "slide-screw-3.5x16"):
+            faces.setdefault((by[h.connector].type, h.face), []).append(h)
+    assert sorted(faces) == [("shelf-pin-5", "bottom"), ("shelf-pin-5", "top"),
+                             ("slide-screw-3.5x16", "bottom"), ("slide-screw-3.5x16", "top")]
+    assert len(faces[("slide-screw-3.5x16", "bottom")]) == len(faces[("slide-screw-3.5x16", "top")]) == 3
+    for c in kit.connectors:
+        if c.type == "shelf-pin-5" and divider.id in c.parts:
+            assert c.count == 2, c
+    # no two holes from opposite faces overlap and together reach through the divider
+    bottom = [h for k, hs in faces.items() if k[1] == "bottom" for h in hs]
+    top = [h for k, hs in faces.items() if k[1] == "top" for h in hs]
+    for h in bottom:
+        for g in top:
+            apart = np.hypot(h.position_mm[0] - g.position_mm[0], h.position_mm[1] - g.position_mm[1])
+            if apart < (h.diameter_mm + g.diameter_mm) / 2:
+                assert h.depth_mm + g.depth_mm < divider.thickness_mm, (h, g)

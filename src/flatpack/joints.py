@@ -43,6 +43,8 @@ from .kitmodel import (
 
 log = logging.getLogger(__name__)
 
+HALF_PITCH_MM = 16.0  # half the System 32 pitch (hardware.csv): clear of a 5 mm hole beside it
+
 ROLE_COLOURS = {
     "v": "#c9a66b", "hb": "#b58c55", "ht": "#b58c55", "ha": "#d8bc8a", "k": "#8d7a5e",
     "fdoor": "#6f8fb3", "fdrawer": "#7fa6c9", "fhandle": "#444444", "leg": "#8a5a2b",
@@ -528,7 +530,12 @@ class Joiner:
         for y in cols:
             p = np.zeros(3)
             p[axis], p[1], p[2] = plane, y, z_pin
-            if self.sink.add(b.key, p, into_b, c["diameter_mm"], c["depth_mm"], cid):
+            # a wall with shelves on both faces at one height (a divider) would have the
+            # two pins' holes meet inside it: the second column moves in by half a pitch
+            inward = 1.0 if y < b.centre[1] else -1.0
+            p = self._first_free(b.key, [p, p + [0, inward * HALF_PITCH_MM, 0]], into_b,
+                                 c["diameter_mm"], c["depth_mm"], cid)
+            if p is not None:
                 pts.append(p)
             for k in range(1, c["extra_rows"] + 1):
                 for dz in (k * c["pitch_mm"], -k * c["pitch_mm"]):
@@ -609,14 +616,27 @@ class Joiner:
         cid = self.new_id()
         pts = []
         for pu, pv in pts_uv:
-            p = _point(axis, plane, u, pu, v, pv)
-            if self.sink.add(b.key, p, into_b, c["diameter_mm"], c["depth_mm"], cid):
+            # a slide has a row of holes along it: where a screw would meet one from the
+            # wall's other face (two slides back to back on a divider), the next hole
+            shifts = (0.0, HALF_PITCH_MM, -HALF_PITCH_MM) if a.name == "slide" else (0.0,)
+            p = self._first_free(b.key, [_point(axis, plane, u, pu + d, v, pv) for d in shifts
+                                         if u0 + 6 <= pu + d <= u1 - 6 or d == 0],
+                                 into_b, c["diameter_mm"], c["depth_mm"], cid)
+            if p is not None:
                 pts.append(p)
         if not pts:
             return None, []
         self.emit(ctype, (b.key, a.key), pts, -into_b, f"{a.name}-{b.name}",
                   [f"{len(pts)} x {ctype} ({c.get('source', '')})"])
         return cid, []
+
+    def _first_free(self, key, points, into, dia, depth, cid):
+        """The first of ``points`` where the hole fits clear of the part's other holes, or,
+        when none does, the first as asked for (its problem reported); None if not made."""
+        for q in points:
+            if self.sink.add(key, q, into, dia, depth, cid, optional=True):
+                return q
+        return points[0] if self.sink.add(key, points[0], into, dia, depth, cid) else None
 
     # -- the joints
     def run(self):
