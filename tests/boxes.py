@@ -62,19 +62,23 @@ def box_mesh(lo, hi):
 
 
 def side_table_boxes(W: float = 500.0, T: float = 25.0, H: float = 600.0,
-                     L: float = 40.0, side_aprons: bool = True) -> list:
-    """A square side table (mm, Z up, front -y): a top overhanging its aprons by 20 mm all
-    round, four L x L legs, a back apron and (``side_aprons``) two 20 mm side aprons flush
-    with the legs' outer faces, and a drawer front between the front legs (no box drawn)
-    with a knob 25 mm proud."""
-    a, b = -W / 2 + 20, W / 2 - 20
-    boxes = [((-W / 2, -W / 2, H - T), (W / 2, W / 2, H))]
-    boxes += [((x, y, 0), (x + L, y + L, H - T)) for x in (a, b - L) for y in (a, b - L)]
-    boxes += [((a + L, b - 20, 475), (b - L, b, H - T))]
+                     L: float = 40.0, side_aprons: bool = True, D: float | None = None,
+                     front_gap: float = 5.0) -> list:
+    """A side table W x D (square unless D is given; mm, Z up, front -y): a top
+    overhanging its aprons by 20 mm all round, four L x L legs, a back apron and
+    (``side_aprons``) two 20 mm side aprons flush with the legs' outer faces, all 100 mm
+    tall, and a drawer front between the front legs (no box drawn, ``front_gap`` above the
+    aprons' lower edges) with a knob 25 mm proud."""
+    D = W if D is None else D
+    a, b, c, d = -W / 2 + 20, W / 2 - 20, -D / 2 + 20, D / 2 - 20
+    z0 = H - T - 100
+    boxes = [((-W / 2, -D / 2, H - T), (W / 2, D / 2, H))]
+    boxes += [((x, y, 0), (x + L, y + L, H - T)) for x in (a, b - L) for y in (c, d - L)]
+    boxes += [((a + L, d - 20, z0), (b - L, d, H - T))]
     if side_aprons:
-        boxes += [((a, a + L, 475), (a + 20, b - L, H - T)), ((b - 20, a + L, 475), (b, b - L, H - T))]
-    boxes += [((a + L, a, 480), (b - L, a + 20, H - T - 3)),  # the drawer front
-              ((-12, a - 25, 514), (12, a, 538))]  # its knob
+        boxes += [((a, c + L, z0), (a + 20, d - L, H - T)), ((b - 20, c + L, z0), (b, d - L, H - T))]
+    boxes += [((a + L, c, z0 + front_gap), (b - L, c + 20, H - T - 3)),  # the drawer front
+              ((-12, c - 25, z0 + 39), (12, c, z0 + 63))]  # its knob
     return boxes
 
 

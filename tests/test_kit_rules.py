@@ -819,6 +819,35 @@ def test_a_drawer_in_a_table_apron_runs_on_slides_on_spacers_on_the_side_aprons(
     assert max(p.box_kit()[1][0] for p in box) <= inner[1] - 13 + 0.05
 
 
+def test_a_desk_drawer_between_thick_legs_runs_on_runners_between_the_legs(tmp_path):
+    # a writing desk 1200 x 600 on 50 mm legs: its side aprons lie 32 mm outside the
+    # opening, too far for a spacer a 30 mm screw holds.  A runner between the front and
+    # the back leg each side, its inner face at the opening's edge, takes the slide.  The
+    # knob, lexed a voxel short of the front (its neck runs into the front's slab), is
+    # still screwed onto it, and the top keeps its depth
+    _, kit = _kit_of(tmp_path, side_table_boxes(W=1200.0, D=600.0, H=750.0, L=50.0, front_gap=0.0),
+                     "desk",
+                     furniture_type="table")
+    assert not [d for d in kit.diagnostics if d.code.startswith("W23")], kit.diagnostics
+    by = {p.id: p for p in kit.parts}
+    runners = [p for p in kit.parts if p.name == "runner"]
+    assert len(runners) == 2 and not [p for p in kit.parts if p.name == "slide-spacer"]
+    for r in runners:
+        held = sorted((c.type, by[next(x for x in c.parts if x != r.id)].name)
+                      for c in kit.connectors if r.id in c.parts)
+        assert held == [("dowel-8x30", "leg")] * 2 + [("slide-screw-3.5x16", "slide")], held
+    legs = [p for p in kit.parts if p.name == "leg"]
+    inner = max(p.box_kit()[1][0] for p in legs if p.box_kit()[1][0] < 0)
+    left = next(r for r in runners if r.box_kit()[0][0] < 0)
+    assert abs(left.box_kit()[1][0] - inner) < 0.5
+    front = next(p for p in kit.parts if p.name == "drawer")
+    handle = next(p for p in kit.parts if p.name == "handle")
+    assert [c.type for c in kit.connectors if set(c.parts) == {front.id, handle.id}] == \
+        ["handle-screw-m4"]
+    top = next(p for p in kit.parts if p.name == "tabletop")
+    assert abs(top.box_kit()[1][1] - top.box_kit()[0][1] - 600.0) < 1.0
+
+
 def test_a_drawer_front_between_two_table_legs_with_no_side_aprons_is_a_false_front(tmp_path):
     # with no side panel or side apron either side there is nothing for slides, so it is
     # fixed between the legs and keeps its knob, screwed on from behind

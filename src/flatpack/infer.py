@@ -520,6 +520,30 @@ def _handles_on(front: Draft, handles: list[Draft], tol: float) -> list[Draft]:
             and h.lo[1] < f_lo[1] and h.hi[1] >= f_lo[1] - max(tol, 2.0)]
 
 
+def seat_handles(drafts: list[Draft], analysis) -> None:
+    """A handle the parse put on a front but whose box stops short of its face (the voxels
+    of a knob's neck run into the front's slab, so the knob is lexed as its head alone,
+    up to 2 of its depths off) is moved back onto the face: it is screwed on there."""
+    by_prim = {d.primitives[0]: d for d in drafts if d.primitives}
+    for a_pid, b_pid, _ in analysis.parse.joints:
+        h, f = by_prim.get(a_pid), by_prim.get(b_pid)
+        if h is None or f is None:
+            continue
+        if f.name == "handle":
+            h, f = f, h
+        if h.name != "handle" or f.name == "handle":
+            continue
+        k = int(np.argmin(f.size))
+        gap = float(f.lo[k] - h.hi[k]) if h.centre[k] < f.centre[k] else float(h.lo[k] - f.hi[k])
+        if not 0.0 < gap <= 2.0 * float(h.size[k]):
+            continue
+        shift = gap if h.centre[k] < f.centre[k] else -gap
+        h.lo[k] += shift
+        h.hi[k] += shift
+        h.evidence.append(f"moved {gap:.0f} mm onto the face of {f.key}, which the model's "
+                          "voxels left it short of")
+
+
 def _touch(a: Draft, b: Draft, tol: float) -> bool:
     return bool(np.all(a.lo <= b.hi + tol) and np.all(b.lo <= a.hi + tol))
 
@@ -1122,13 +1146,17 @@ def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list,
                 if not sys.size(i, k, s, f"{drafts[i].key} section held by its joints"):
                     drafts[i].evidence.append(f"{'xyz'[k]} length set by the joints at both "
                                               f"ends, not its {s:.0f} mm section")
-    # 5. coplanar faces stay coplanar: touching parts, and the faces of the envelope
+    # 5. coplanar faces stay coplanar: touching parts, and the faces of the envelope; a
+    # handle's faces are no planes of the piece (a knob's face a voxel behind the top's
+    # front edge would pull the top back to it)
     n = len(drafts)
     for i in range(n):
         for k in range(n):
             if k <= i:
                 continue
             di, dk = drafts[i], drafts[k]
+            if "handle" in (di.name, dk.name):
+                continue
             touching = _touch(di, dk, tol)
             for ax in range(3):
                 for high in (False, True):
@@ -1338,16 +1366,26 @@ def _between_legs(front: Draft, drafts: list[Draft]) -> tuple[Draft, Draft] | No
 
 @dataclass
 class _Run:
-    """What a drawer's slide is screwed to on one side: a wall, or a side apron with a
-    spacer strip ``spacer_mm`` thick on it; ``mount`` is the x of the slide's outer face."""
+    """What a drawer's slide is screwed to on one side: a wall; a side apron with a spacer
+    strip ``spacer_mm`` thick on it; or a runner ``spacer_mm`` thick between two legs
+    (``legs``, front and back).  ``mount`` is the x of the slide's outer face."""
 
     wall: Draft
     mount: float
     spacer_mm: float = 0.0
+    legs: tuple = ()
 
 
 SPACER_MIN_MM = 15.0  # solid stock's thinnest strip; holds the slide's 10 mm screws
 SPACER_MAX_MM = 24.0  # a 4 x 30 screw through it still bites 6 mm into the apron
+RUNNER_MM = 22.0  # tool default: a runner's thickness, for dowels in its ends
+
+
+def _back_leg(leg: Draft, drafts: list[Draft]) -> Draft | None:
+    """The leg behind ``leg``, on its side of the piece (overlapping it across)."""
+    behind = [d for d in drafts if d.name == "leg" and d is not leg and d.lo[1] > leg.hi[1]
+              and d.lo[0] < leg.hi[0] and d.hi[0] > leg.lo[0]]
+    return min(behind, key=lambda d: d.lo[1]) if behind else None
 
 
 def _apron_runs(front: Draft, drafts: list[Draft]) -> tuple[_Run, _Run] | None:
@@ -1355,8 +1393,11 @@ def _apron_runs(front: Draft, drafts: list[Draft]) -> tuple[_Run, _Run] | None:
     drawer runs between, one each side at its height, running back from the legs.  The
     slides go on the aprons; where an apron's inner face lies outside the opening (the
     legs stand in from it), a solid spacer strip on the apron brings the slide to the
-    opening's edge, at least SPACER_MIN_MM thick.  None when the front stands between no
-    legs, a side has no apron, or a spacer would need to be thicker than SPACER_MAX_MM."""
+    opening's edge, at least SPACER_MIN_MM thick; where that would be thicker than
+    SPACER_MAX_MM (legs of 50 mm or more), a runner between the front leg and the leg
+    behind it, its inner face at the opening's edge, carries the slide instead.  None when
+    the front stands between no legs, or a side has no apron (or no leg behind, for a
+    runner)."""
     legs = _between_legs(front, drafts)
     if legs is None:
         return None
@@ -1375,9 +1416,13 @@ def _apron_runs(front: Draft, drafts: list[Draft]) -> tuple[_Run, _Run] | None:
         gap = sign * (edge - inner)
         # whole millimetres, rounded up so the slide never stands in front of the leg
         t = 0.0 if gap < 1.0 else max(SPACER_MIN_MM, float(math.ceil(gap - 0.01)))
-        if t > SPACER_MAX_MM:
+        if t <= SPACER_MAX_MM:
+            runs.append(_Run(wall, inner + sign * t, t))
+            continue
+        back = _back_leg(leg, drafts)
+        if back is None:
             return None
-        runs.append(_Run(wall, inner + sign * t, t))
+        runs.append(_Run(wall, float(edge), RUNNER_MM, (leg, back)))
     return runs[0], runs[1]
 
 
@@ -1478,24 +1523,35 @@ def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
             sign = 1 if qual == "left" else -1
             wall = run.wall
             if run.spacer_mm:
-                # a solid strip on the apron, as long as the apron runs beside the slide and
-                # 10 mm taller than it each way, its face at the slide's
+                # a solid strip on the apron (or between the legs), as long as the apron
+                # runs beside the slide (the legs stand apart), 10 mm taller than the slide
+                # each way, its face at the slide's
                 face = run.mount - sign * run.spacer_mm
-                sp = Draft(key=f"g{g}", name="slide-spacer", role="slide-spacer",
-                           lo=np.array([min(face, run.mount), max(y0, float(wall.lo[1])),
-                                        max(zs - 32.5, float(wall.lo[2]))]),
-                           hi=np.array([max(face, run.mount), min(y0 + slide, float(wall.hi[1])),
-                                        min(zs + 32.5, float(wall.hi[2]))]),
+                y_lo, y_hi = ((float(run.legs[0].hi[1]), float(run.legs[1].lo[1])) if run.legs
+                              else (max(y0, float(wall.lo[1])), min(y0 + slide, float(wall.hi[1]))))
+                name = "runner" if run.legs else "slide-spacer"
+                sp = Draft(key=f"g{g}", name=name, role=name,
+                           lo=np.array([min(face, run.mount), y_lo, max(zs - 32.5, float(wall.lo[2]))]),
+                           hi=np.array([max(face, run.mount), y_hi, min(zs + 32.5, float(wall.hi[2]))]),
                            thin_axis=0, completed=True, supply="solid", material=solid.name,
                            qualifier=qual, parent=front.key)
                 sp.section_mm = (run.spacer_mm, float(sp.hi[2] - sp.lo[2]))
                 sp.thickness_mm = run.spacer_mm
-                sp.evidence.append(f"spacer {run.spacer_mm:g} mm: the side apron's inner face "
-                                   "lies outside the opening between the legs; the slide goes on "
-                                   "the spacer, at the opening's edge (expert rule)")
                 g += 1
                 drafts.append(sp)
-                joints.append(Joint(wall.key, sp.key, 0, -sign, "slide"))
+                if run.legs:
+                    sp.evidence.append(f"runner {run.spacer_mm:g} mm between the legs: the side "
+                                       "apron's inner face lies too far outside the opening for "
+                                       "a spacer on it; the slide goes on the runner, at the "
+                                       "opening's edge (expert rule)")
+                    joints += [Joint(sp.key, run.legs[0].key, 1, 1, "slide"),
+                               Joint(sp.key, run.legs[1].key, 1, -1, "slide")]
+                else:
+                    sp.evidence.append(f"spacer {run.spacer_mm:g} mm: the side apron's inner "
+                                       "face lies outside the opening between the legs; the "
+                                       "slide goes on the spacer, at the opening's edge (expert "
+                                       "rule)")
+                    joints.append(Joint(wall.key, sp.key, 0, -sign, "slide"))
                 wall = sp
             d = Draft(key=f"g{g}", name="slide", role="slide", lo=np.array(lo, float),
                       hi=np.array(hi, float), thin_axis=0, completed=True, supply="purchased",
@@ -1752,6 +1808,7 @@ def infer(analysis, config: Config, material: str | None = None) -> SizedKit:
                          f"({', '.join(sorted(config.materials))})")
     tol = 1.5 * pitch
     drafts = shape_curved_trims(make_drafts(analysis), analysis, tol, diags)
+    seat_handles(drafts, analysis)
     close_open_doors(drafts, diags)
     classify_fronts(drafts, diags, tol)
     assign_materials(drafts, config, object_type, diags, material)
@@ -1852,7 +1909,7 @@ def _split_fronts(step: list[str], by: dict) -> list[list[str]]:
     rest, slides, doors, drawers, handles = [], [], [], {}, []
     for k in step:
         d = by[k]
-        if d.name == "slide-spacer":
+        if d.name in ("slide-spacer", "runner"):
             slides.insert(0, k)
         elif d.name == "slide":
             slides.append(k)
