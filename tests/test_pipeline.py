@@ -1381,3 +1381,17 @@ def test_a_model_in_one_piece_with_a_stray_vertex_has_no_ground_plane():
     mesh = MeshInput(path="x.obj", sha256="", file_format="obj", vertices=frozen_array(v),
                      faces=frozen_array(np.asarray(box.faces)), units="mm")
     assert without_ground(mesh) is mesh
+
+
+def test_a_stool_drawn_in_mm_is_read_in_mm():
+    # 350 x 350 x 450: smaller than the smallest table of the catalogue (410 mm across),
+    # but within a quarter of its range, so still real furniture when read in mm
+    boxes = [((-175, -175, 425), (175, 175, 450))]
+    boxes += [((x, y, 0), (x + 30, y + 30, 425)) for x in (-160, 130) for y in (-160, 130)]
+    boxes += [((-130, -160, 150), (130, -140, 180)), ((-130, 140, 150), (130, 160, 180))]
+    mesh = trimesh.util.concatenate([trimesh.creation.box(bounds=np.array(b, float)) for b in boxes])
+    m = MeshInput(path="stool.obj", sha256="", file_format="obj",
+                  vertices=frozen_array(np.asarray(mesh.vertices, float)),
+                  faces=frozen_array(np.asarray(mesh.faces, np.int64)), units="none")
+    p = orient(m, OrientOptions(furniture_type="table"))
+    assert p.scale_mm_per_unit == 1.0, p.scale_evidence

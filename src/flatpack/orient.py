@@ -55,6 +55,7 @@ _SECTION_SHARP = 1.2
 # are common), so the geometry alone decides for them.
 PRIOR_WEIGHT = 0.6
 TYPICAL_SHARE = 0.02  # a size typical of a type: within its products' 2nd-98th percentiles
+RANGE_SLACK = 1.25  # a whole-unit reading may lie this far beyond the products' size range
 # a difference in top height between the two ends of the depth axis, as a share
 # of the height, that reads as a hutch or upper cabinet standing at the back
 STEP_SHARE = 0.25
@@ -883,7 +884,10 @@ def _scale(mesh, options, ext_kit, notes, table_h: float):
         size = np.array([ext_kit[0], ext_kit[1], dims[2]]) * mm
         if type_hint == "table":
             size = np.array([max(size[0], size[1]), min(size[0], size[1]), size[2]])
-        if np.all(size >= lo) and np.all(size <= hi):
+        # the products are a sample: a size a quarter beyond their range (a stool 350 mm
+        # across, the smallest table 410) still reads as furniture; metres keep the range
+        slack = 1.0 if unit == "m" else RANGE_SLACK
+        if np.all(size >= lo / slack) and np.all(size <= hi * slack):
             typical = bool(np.all(size >= t_lo) and np.all(size <= t_hi))
             readings.append((not typical, abs(math.log(mm / s)), unit, mm))
     # A size that reads as real furniture in a whole unit beats the proportion fit, whose
