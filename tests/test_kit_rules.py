@@ -895,3 +895,31 @@ def test_holes_from_both_faces_of_a_divider_do_not_meet(tmp_path):
             apart = np.hypot(h.position_mm[0] - g.position_mm[0], h.position_mm[1] - g.position_mm[1])
             if apart < (h.diameter_mm + g.diameter_mm) / 2:
                 assert h.depth_mm + g.depth_mm < divider.thickness_mm, (h, g)
+
+
+def test_aprons_either_side_of_a_middle_leg_stay_two(tmp_path):
+    # a dining table 1800 x 900 on six 60 mm legs, a middle pair flush with the aprons'
+    # faces.  The two aprons of each long side grow together through the middle leg's
+    # voxels; cut at the leg again, each is dowelled into it, and the leg stays where it
+    # is drawn, not set behind one long apron
+    W, D, H = 1800.0, 900.0, 750.0
+    a, b, c, d = -W / 2 + 40, W / 2 - 40, -D / 2 + 40, D / 2 - 40
+    boxes = [((-W / 2, -D / 2, H - 30), (W / 2, D / 2, H))]
+    boxes += [((x, y, 0), (x + 60, y + 60, H - 30)) for x in (a, b - 60) for y in (c, d - 60)]
+    boxes += [((-30, c, 0), (30, c + 60, H - 30)), ((-30, d - 60, 0), (30, d, H - 30))]
+    boxes += [((a + 60, c, H - 130), (-30, c + 20, H - 30)), ((30, c, H - 130), (b - 60, c + 20, H - 30)),
+              ((a + 60, d - 20, H - 130), (-30, d, H - 30)), ((30, d - 20, H - 130), (b - 60, d, H - 30)),
+              ((a, c + 60, H - 130), (a + 20, d - 60, H - 30)), ((b - 20, c + 60, H - 130), (b, d - 60, H - 30))]
+    _, kit = _kit_of(tmp_path, boxes, "dining-table", furniture_type="table")
+    by = {p.id: p for p in kit.parts}
+    aprons = [p for p in kit.parts if p.name == "apron"]
+    assert len(aprons) == 6, [p.label for p in aprons]
+    legs = [p for p in kit.parts if p.name == "leg"]
+    middle = [p for p in legs if abs(p.box_kit()[0][0] + 30) < 1.0]
+    assert len(middle) == 2
+    for leg in middle:
+        near = c if leg.box_kit()[0][1] < 0 else d - 60
+        assert abs(leg.box_kit()[0][1] - near) < 1.0, leg.box_kit()
+        dowelled = [by[x].name for cn in kit.connectors if leg.id in cn.parts
+                    for x in cn.parts if x != leg.id and cn.type == "dowel-8x30"]
+        assert dowelled == ["apron", "apron"], dowelled

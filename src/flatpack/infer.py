@@ -617,6 +617,46 @@ def joints_from_parse(drafts: list[Draft], analysis, tol: float) -> list[Joint]:
     return out
 
 
+def split_at_middle_legs(drafts: list[Draft], joints: list[Joint], tol: float) -> None:
+    """An apron drawn in two pieces either side of a middle leg, flush with its face (a
+    long table's or a desk's six legs), grows together through the leg's voxels and is
+    lexed as one: the leg would be set behind it.  Where an apron runs on past a leg on
+    both sides, its face flush with the leg's and the leg as tall as it, it is cut in two
+    at the leg, each piece butting it, as drawn."""
+    g = sum(1 for d in drafts if d.key.startswith("g")) + 1
+    for leg in [d for d in drafts if d.name == "leg"]:
+        for a in [d for d in drafts if d.name == "apron" and d.thin_axis in (0, 1)]:
+            t = a.thin_axis
+            k = 1 - t
+            flush = abs(a.lo[t] - leg.lo[t]) <= tol or abs(a.hi[t] - leg.hi[t]) <= tol
+            if not (flush and a.lo[k] < leg.lo[k] - tol and a.hi[k] > leg.hi[k] + tol
+                    and leg.lo[t] < a.hi[t] and leg.hi[t] > a.lo[t]
+                    and leg.lo[2] <= a.lo[2] + tol and leg.hi[2] >= a.hi[2] - tol):
+                continue
+            right = replace(a, key=f"g{g}", lo=a.lo.copy(), hi=a.hi.copy(),
+                            evidence=list(a.evidence))
+            g += 1
+            a.hi[k], right.lo[k] = leg.lo[k], leg.hi[k]
+            for e in (a, right):
+                e.evidence.append(f"cut at {leg.key}, a leg it runs past flush with its face: "
+                                  "the model's two aprons, grown together through the leg")
+            drafts.append(right)
+            for j in [j for j in joints if a.key in (j.a, j.b)]:
+                other = by_key(drafts, j.b if j.a == a.key else j.a)
+                if other is leg:
+                    joints.remove(j)
+                elif not _touch(a, other, tol):
+                    joints.remove(j)
+                    if _touch(right, other, tol):
+                        joints.append(replace(j, a=right.key if j.a == a.key else j.a,
+                                              b=right.key if j.b == a.key else j.b))
+                elif _touch(right, other, tol):
+                    joints.append(replace(j, a=right.key if j.a == a.key else j.a,
+                                          b=right.key if j.b == a.key else j.b))
+            joints += [Joint(a.key, leg.key, k, -1, "cut at the leg"),
+                       Joint(right.key, leg.key, k, 1, "cut at the leg")]
+
+
 def fix_carrying_shelves(drafts: list[Draft], joints: list[Joint], diags: list) -> None:
     """A shelf that a divider stands on or hangs from is a fixed shelf: doweled and
     cam-locked to its walls, not laid on pins.  The divider is fixed to it, and a shelf on
@@ -1813,6 +1853,7 @@ def infer(analysis, config: Config, material: str | None = None) -> SizedKit:
     classify_fronts(drafts, diags, tol)
     assign_materials(drafts, config, object_type, diags, material)
     joints = joints_from_parse(drafts, analysis, tol)
+    split_at_middle_legs(drafts, joints, tol)
     fix_carrying_shelves(drafts, joints, diags)
     fix_frame_shelves(drafts, joints, tol, diags)
     stack_surface_panels(drafts, joints, tol, diags)
