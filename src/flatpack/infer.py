@@ -641,16 +641,13 @@ def split_at_middle_legs(drafts: list[Draft], joints: list[Joint], tol: float) -
                 e.evidence.append(f"cut at {leg.key}, a leg it runs past flush with its face: "
                                   "the model's two aprons, grown together through the leg")
             drafts.append(right)
+            # a's joints go to the pieces that still touch their partners; the leg's
+            # joint is replaced by the two butt joints below
             for j in [j for j in joints if a.key in (j.a, j.b)]:
                 other = by_key(drafts, j.b if j.a == a.key else j.a)
-                if other is leg:
+                if other is leg or not _touch(a, other, tol):
                     joints.remove(j)
-                elif not _touch(a, other, tol):
-                    joints.remove(j)
-                    if _touch(right, other, tol):
-                        joints.append(replace(j, a=right.key if j.a == a.key else j.a,
-                                              b=right.key if j.b == a.key else j.b))
-                elif _touch(right, other, tol):
+                if other is not leg and _touch(right, other, tol):
                     joints.append(replace(j, a=right.key if j.a == a.key else j.a,
                                           b=right.key if j.b == a.key else j.b))
             joints += [Joint(a.key, leg.key, k, -1, "cut at the leg"),
@@ -1428,19 +1425,17 @@ def _back_leg(leg: Draft, drafts: list[Draft]) -> Draft | None:
     return min(behind, key=lambda d: d.lo[1]) if behind else None
 
 
-def _apron_runs(front: Draft, drafts: list[Draft]) -> tuple[_Run, _Run] | None:
+def _apron_runs(front: Draft, legs: tuple[Draft, Draft],
+                drafts: list[Draft]) -> tuple[_Run, _Run] | None:
     """A drawer front in a table's front apron, between two legs: the side aprons its
     drawer runs between, one each side at its height, running back from the legs.  The
     slides go on the aprons; where an apron's inner face lies outside the opening (the
     legs stand in from it), a solid spacer strip on the apron brings the slide to the
     opening's edge, at least SPACER_MIN_MM thick; where that would be thicker than
     SPACER_MAX_MM (legs of 50 mm or more), a runner between the front leg and the leg
-    behind it, its inner face at the opening's edge, carries the slide instead.  None when
-    the front stands between no legs, or a side has no apron (or no leg behind, for a
-    runner)."""
-    legs = _between_legs(front, drafts)
-    if legs is None:
-        return None
+    behind it, its inner face at the opening's edge, carries the slide instead.  ``legs``:
+    the two legs the front stands between (``_between_legs``).  None when a side has no
+    apron (or no leg behind, for a runner)."""
     zc, y0 = front.centre[2], front.hi[1]
     aprons = [d for d in drafts if d.name == "apron" and d is not front and d.thin_axis == 0
               and d.lo[2] < zc < d.hi[2] and d.hi[1] > y0 + 100
@@ -1482,9 +1477,10 @@ def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
             rl, rr = _Run(wl, float(wl.hi[0])), _Run(wr, float(wr.lo[0]))
             rear = backs
         else:
-            runs = _apron_runs(front, drafts)
+            legs = _between_legs(front, drafts)
+            runs = _apron_runs(front, legs, drafts) if legs else None
             if runs is None:
-                if _between_legs(front, drafts):
+                if legs:
                     # a drawer front in a table's apron, between two legs, with no side
                     # aprons to run on: it is fixed as the apron it stands in, a false
                     # front, and still carries its handle
