@@ -380,6 +380,18 @@ def test_a_side_with_two_doors_open_in_its_plane_stays_one_panel_and_the_doors_t
     assert not [p for p in prims.items if p.kind == "handle"]
 
 
+def test_a_cut_piece_keeps_its_share_of_the_voxels():
+    # a 24 mm stub cut off a divider is small (a trim of the top it sits under), not as
+    # large as the whole divider: attachments weigh pieces by their voxels
+    from boxes import graph_from_boxes
+    from flatpack.contacts import split
+    divider = graph_from_boxes([("v", (0, 0, 0), (2, 30, 100))]).main.primitives.items[0]
+    lo = divider.lo[2]
+    a, b = split(divider, 2, lo + 40, lo + 50, next_id=9)
+    assert (a.voxels, b.voxels) == (2 * 30 * 40, 2 * 30 * 50)
+    assert (a.id, b.id) == (divider.id, 9)
+
+
 @pytest.mark.parametrize("through", ["shelves", "divider", "both"])
 def test_a_crossing_is_cut_where_the_mesh_shows_the_cut(through):
     from flatpack.contacts import contacts

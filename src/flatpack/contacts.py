@@ -131,8 +131,14 @@ def split(p: Primitive, axis: int, lo: int, hi: int, next_id: int,
     ``lo_mm``/``hi_mm`` are the faces of the cutting piece in millimetres: a piece keeps
     the refined millimetre box of p (when it has one) except at the cut, so that the
     parser's geometry sees the two pieces, not two copies of the whole."""
-    first = replace(p, hi=tuple(lo if k == axis else v for k, v in enumerate(p.hi)))
-    second = replace(p, id=next_id, lo=tuple(hi if k == axis else v for k, v in enumerate(p.lo)))
+    # each piece keeps its share of the filled voxels (by length along the cut), so that
+    # a 24 mm stub cut off a divider counts as small, not as the whole divider
+    length = max(1, p.hi[axis] - p.lo[axis])
+    v1 = round(p.voxels * max(0, lo - p.lo[axis]) / length)
+    v2 = round(p.voxels * max(0, p.hi[axis] - hi) / length)
+    first = replace(p, hi=tuple(lo if k == axis else v for k, v in enumerate(p.hi)), voxels=v1)
+    second = replace(p, id=next_id, lo=tuple(hi if k == axis else v for k, v in enumerate(p.lo)),
+                     voxels=v2)
     if p.lo_mm is not None and lo_mm is not None and hi_mm is not None:
         first = replace(first, hi_mm=tuple(lo_mm if k == axis else v for k, v in enumerate(p.hi_mm)))
         second = replace(second, lo_mm=tuple(hi_mm if k == axis else v for k, v in enumerate(p.lo_mm)))
