@@ -526,3 +526,25 @@ def test_side_rails_reaching_through_the_top_are_aprons_not_spindles():
     assert a.parse.ok, a.parse.reason
     assert "spindle" not in a.parse.labels.values()
     assert sorted(set(a.parse.labels.values())) == ["apron", "leg", "tabletop"]
+
+
+def _open_frame(side_depth: int):
+    """A top on two end panels with a low shelf between them (voxels, 10 mm each): the
+    ends ``side_depth`` deep under the middle of a top 40 deep."""
+    y0 = 20 - side_depth // 2
+    return [("h", (0, 0, 70), (60, 40, 72)),                          # 1 top
+            ("v", (2, y0, 0), (4, y0 + side_depth, 70)),               # 2 end
+            ("v", (56, y0, 0), (58, y0 + side_depth, 70)),             # 3 end
+            ("h", (4, y0, 20), (56, y0 + side_depth, 22))]             # 4 shelf
+
+
+def test_end_frames_under_the_middle_of_a_top_are_no_cabinet_sides():
+    # a carcass's sides carry its top over most of its depth; ends a quarter as deep as
+    # the top stand under it as a trestle table's do (psb m890 read as a cabinet, its
+    # top hanging 400 mm beyond the ends front and back, once its shelf's through-tenons
+    # counted as small trims)
+    g = load_grammar(GRAMMAR_DIR / "cabinet-3d.toml")
+    deep = P.parse_graph(g, graph_from_boxes(_open_frame(36)).main, _budget())
+    assert deep.ok, deep.reason
+    assert deep.labels[2] == deep.labels[3] == "side"
+    assert not P.parse_graph(g, graph_from_boxes(_open_frame(10)).main, _budget()).ok

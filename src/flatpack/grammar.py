@@ -50,7 +50,7 @@ PREDICATES = {
     "touches": (2, ()), "reaches": (3, ()), "bridges": (1, ("symbol",)), "rail": (1, ()), "strip": (1, ()),
     "under": (1, ("symbol",)), "hangs_from": (1, ("symbol",)), "stands_on": (1, ("symbol",)), "shallower": (1, ("symbol",)),
     "holds": (3, ("symbol",)), "holds_none": (2, ("symbol",)),
-    "carried_end": (2, ("side",)), "proud": (2, ()),
+    "carried_end": (2, ("side",)), "proud": (2, ()), "as_deep": (2, ()),
 }
 AXES = ("x", "y", "z")
 PLANES = ("xy", "xz", "yz")

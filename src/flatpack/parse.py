@@ -201,6 +201,11 @@ class Geometry:
     def smaller(self, a, b, ax):
         return (a.hi[ax] - a.lo[ax]) < (b.hi[ax] - b.lo[ax])
 
+    def as_deep(self, a, b):
+        """a is at least half as deep (across y) as b: a cabinet's side carries its top
+        over most of its depth, a table's end frame stands under the middle of it."""
+        return (a.hi[1] - a.lo[1]) >= 0.5 * (b.hi[1] - b.lo[1])
+
     def proud(self, a, b):
         """a stands out before b's face by less than b is wide or tall: a handle on a
         front, not a rail running away from it (a side apron beside a back apron)."""
@@ -308,6 +313,7 @@ GEOMETRIC = {
     "overlaps": lambda g, a, lit: g.overlaps(a[0], a[1], AX[lit[0]]),
     "level": lambda g, a, lit: g.level(a[0], a[1], AX[lit[0]]),
     "smaller": lambda g, a, lit: g.smaller(a[0], a[1], AX[lit[0]]),
+    "as_deep": lambda g, a, lit: g.as_deep(a[0], a[1]),
     "proud": lambda g, a, lit: g.proud(a[0], a[1]),
     "on_floor": lambda g, a, lit: g.on_floor(a[0]),
     "off_floor": lambda g, a, lit: not g.on_floor(a[0]),
@@ -1178,7 +1184,7 @@ class Tracer:
     # relations whose truth for a match of primitives can only be lost, never gained, as
     # other nodes are reduced (a neighbour's roles are among the roles its kind allowed)
     MONOTONE = {"below", "above", "left_of", "right_of", "front_of", "behind", "spans",
-                "between", "within", "overlaps", "level", "smaller", "proud", "mirror", "at_back",
+                "between", "within", "overlaps", "level", "smaller", "as_deep", "proud", "mirror", "at_back",
                 "at_front", "covers", "precedes", "touches", "reaches", "on_floor",
                 "off_floor", "near_top", "tall", "upright", "elongated", "long", "centred", "low",
                 "rail", "strip", "has_neighbour", "bounded", "enclosed", "bridges", "under", "stands_on", "shallower", "hangs_from"}
