@@ -1407,3 +1407,24 @@ def test_a_stool_drawn_in_mm_is_read_in_mm():
                   faces=frozen_array(np.asarray(mesh.faces, np.int64)), units="none")
     p = orient(m, OrientOptions(furniture_type="table"))
     assert p.scale_mm_per_unit == 1.0, p.scale_evidence
+
+
+@pytest.mark.parametrize("fill", [0.5, 0.9])
+def test_a_loose_box_standing_off_its_face_finds_it_deeper_in(fill):
+    # a tabletop 14 mm thick whose voxel box reaches 30 mm up (a vase on it, lexed into
+    # its box, psb m910): a box filling under LOOSE_FILL of itself finds its upper face
+    # 16 mm (2.7 voxels) in; a well-filled box keeps its voxel face
+    from types import SimpleNamespace
+
+    from flatpack.lex import FacePlanes, refine_box
+    from flatpack.records import Primitive
+    slab = trimesh.creation.box(bounds=np.array([[0.0, 0.0, 0.0], [600.0, 420.0, 14.0]]))
+    planes = FacePlanes(SimpleNamespace(vertices_mm=slab.vertices, faces=slab.faces))
+    filled = np.zeros((100, 70, 5), dtype=bool)
+    grid = VoxelGrid(filled=frozen_array(filled), surface=frozen_array(filled),
+                     origin_mm=frozen_array(np.zeros(3)), pitch_mm=6.0)
+    top = Primitive(id=1, kind="h", lo=(0, 0, 0), hi=(100, 70, 5), voxels=int(fill * 35000),
+                    fill=fill)
+    got = refine_box(top, grid, planes)
+    assert got.lo_mm[2] == pytest.approx(0.0)
+    assert got.hi_mm[2] == pytest.approx(14.0 if fill < 0.75 else 30.0)

@@ -1430,9 +1430,10 @@ def refine_box(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float 
     are wound inside out, part by part: where the planes facing the wrong way find both
     faces of an axis and those facing the right way do not, they are taken.
     """
-    key = (tuple(p.lo), tuple(p.hi), window, grid.pitch_mm, tuple(grid.origin_mm.tolist()))
+    loose = p.fill < LOOSE_FILL
+    key = (tuple(p.lo), tuple(p.hi), window, grid.pitch_mm, tuple(grid.origin_mm.tolist()), loose)
     if key not in planes.refined:  # the box alone decides: the lexer asks again and again
-        planes.refined[key] = _refined_faces(p, grid, planes, window)
+        planes.refined[key] = _refined_faces(p, grid, planes, window, deep=loose)
     lo_mm, hi_mm = planes.refined[key]
     return replace(p, lo_mm=lo_mm, hi_mm=hi_mm)
 
@@ -1454,25 +1455,29 @@ def _thin_board(p: Primitive, grid: VoxelGrid, planes: FacePlanes, share: float 
     return p
 
 
-def _refined_faces(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float):
-    """refine_box's faces (lo_mm, hi_mm) of a primitive's voxel box."""
+def _refined_faces(p: Primitive, grid: VoxelGrid, planes: FacePlanes, window: float,
+                   deep: bool = False):
+    """refine_box's faces (lo_mm, hi_mm) of a primitive's voxel box; ``deep``: a loose box
+    (filling under LOOSE_FILL of it) may have its face further in (_axis_planes)."""
     pitch = grid.pitch_mm
     lo = grid.to_mm(p.lo)
     hi = grid.to_mm(p.hi)
     new_lo, new_hi, moved = _refine_faces(lo, hi, lambda k: _across(grid, p, k), planes, pitch,
-                                          window)
+                                          window, deep)
     if moved.any():
         # again over the footprint the faces found: the voxel box overhangs the part by up
         # to a voxel, so over it a neighbour's broad face (a top over a side's end) carries
         # more area than the part's own end face, which a tie would have let win
         first_lo, first_hi = new_lo, new_hi
         new_lo, new_hi, moved = _refine_faces(
-            lo, hi, lambda k: _footprint(first_lo, first_hi, k, pitch), planes, pitch, window)
+            lo, hi, lambda k: _footprint(first_lo, first_hi, k, pitch), planes, pitch, window,
+            deep)
     _refine_edges(new_lo, new_hi, moved, planes, pitch)
     return tuple(float(v) for v in new_lo), tuple(float(v) for v in new_hi)
 
 
-def _refine_faces(lo, hi, footprint, planes: FacePlanes, pitch: float, window: float):
+def _refine_faces(lo, hi, footprint, planes: FacePlanes, pitch: float, window: float,
+                  deep: bool = False):
     """refine_box's faces: (new lo, new hi, which faces moved), each axis's planes
     looked up over ``footprint(k)``."""
     new_lo, new_hi = lo.copy(), hi.copy()
@@ -1484,6 +1489,8 @@ def _refine_faces(lo, hi, footprint, planes: FacePlanes, pitch: float, window: f
             flipped = _axis_planes(planes, k, lo[k], hi[k], lo2, hi2, pitch, window, -1)
             if flipped[0] is not None and flipped[1] is not None:
                 got = flipped
+            elif deep and (got[0] is None) != (got[1] is None):
+                got = _axis_planes(planes, k, lo[k], hi[k], lo2, hi2, pitch, window, 1, deep=True)
         for high, plane in enumerate(got):
             if plane is None:
                 continue
@@ -1502,9 +1509,12 @@ OWN_TIE = 0.75  # planes within this share of the best footprint area are alike 
 
 
 def _axis_planes(planes: FacePlanes, k: int, lo_k: float, hi_k: float, lo2, hi2, pitch: float,
-                 window: float, outward: int) -> list:
+                 window: float, outward: int, deep: bool = False) -> list:
     """The planes of a box's low and high faces across axis k (None where there is no
-    such plane); ``outward`` -1 looks for planes wound inside out."""
+    such plane); ``outward`` -1 looks for planes wound inside out.  ``deep`` looks a voxel
+    further in still, for a plane carrying half the footprint: a loose box whose face
+    stands off its part by more than two voxels (a vase or a lamp on a tabletop, lexed
+    into its box: psb m910's top read 32 mm thick, its face 18 mm above the model's)."""
     foot = float(np.prod(hi2 - lo2))
     out: list = [None, None]
     for high in (False, True):
@@ -1512,7 +1522,8 @@ def _axis_planes(planes: FacePlanes, k: int, lo_k: float, hi_k: float, lo2, hi2,
         found = {}
         # look in the box's outer voxel layers first, then deeper: a part that grew
         # through a small gap into its neighbour has its own face further inside
-        for reach in (window, window + 1.0):
+        reaches = [(window, 0.2), (window + 1.0, 0.2)] + ([(window + 2.0, 0.5)] if deep else [])
+        for reach, share in reaches:
             own: dict = {}
             cand = planes.area_by_plane(k, outward * (1 if high else -1), face, reach * pitch,
                                         lo2, hi2, own)
@@ -1522,7 +1533,7 @@ def _axis_planes(planes: FacePlanes, k: int, lo_k: float, hi_k: float, lo2, hi2,
             # carry a good share of the footprint, not a stray sliver
             found = {c: a for c, a in cand.items()
                      if (c <= face + 0.5 * pitch if high else c >= face - 0.5 * pitch)
-                     and a >= 0.2 * foot}
+                     and a >= share * foot}
             if found:
                 break
         if found:
