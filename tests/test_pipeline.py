@@ -392,6 +392,23 @@ def test_a_cut_piece_keeps_its_share_of_the_voxels():
     assert (a.id, b.id) == (divider.id, 9)
 
 
+def test_a_surface_drawn_across_a_solid_part_cuts_nothing():
+    # a zero-thickness band across the front of a leg (psb m770) touches it; two solid
+    # parts crossing the same way are still read both ways, each cut in one reading
+    from dataclasses import replace
+    from boxes import graph_from_boxes
+    from flatpack.contacts import contacts
+    g = graph_from_boxes([("leg", (0, 0, 0), (5, 5, 70)), ("h", (-20, 2, 60), (30, 3, 62))]).main
+    prims = g.primitives
+    solid = contacts(prims)
+    assert solid.crossings == ((1, 2),) and len(solid.graphs) == 2
+    band = replace(prims.items[1], surface_only=True)
+    got = contacts(replace(prims, items=(prims.items[0], band)))
+    assert got.crossings == ()
+    assert len(got.graphs) == 1 and [p.id for p in got.graphs[0].primitives.items] == [1, 2]
+    assert (1, 2) in got.graphs[0].contacts
+
+
 @pytest.mark.parametrize("through", ["shelves", "divider", "both"])
 def test_a_crossing_is_cut_where_the_mesh_shows_the_cut(through):
     from flatpack.contacts import contacts

@@ -150,7 +150,10 @@ def contacts(prims: Primitives) -> ContactGraphs:
     crosses = []
     for a, b in itertools.combinations(items, 2):
         c = crossing(a, b)
-        if c is not None and a.kind != "handle" and b.kind != "handle":
+        # a zero-thickness surface drawn across a solid part's face neither cuts it nor
+        # is cut: they touch (psb m770's front band over its legs and pedestal side)
+        if (c is not None and a.kind != "handle" and b.kind != "handle"
+                and a.surface_only == b.surface_only):
             crosses.append((a, b, c))
     readings = []
     base = PrimitiveGraph(primitives=prims, contacts=tuple(contact_pairs(prims)), variant="")
