@@ -513,6 +513,58 @@ def desk_pedestal_hutch(hutch_h=1500.0, T=18.0, back_t=3.0, hutch_d=280.0,
         up="z", front="x", offset=(200.0, -100.0, 0.0), parts=tuple(parts))
 
 
+def desk_legs_pedestal(W=1400.0, D=650.0, H=1500.0, top_t=25.0, overhang=20.0, leg=50.0,
+                       T=18.0, back_t=3.0, ped_w=450.0, base=100.0, apron_h=80.0,
+                       rail_h=50.0, hutch_d=297.0, shelf_z=1100.0, valance_h=60.0) -> Model:
+    """A leg-and-panel desk on six legs: the middle pair stands under the pedestal's inner
+    panel, off the centre line.  Each pair of legs is joined front to back: the left pair by
+    a side apron and a low stretcher, the middle and right pairs by panels from ``base`` mm up
+    to the top, which close the pedestal; in it a shelf on the panels, a back framed between
+    the back legs, and a push-to-open file drawer front inset between the panels.  Aprons run
+    front and back across the knee space.  On the top a hutch: sides flush with the top's
+    ends, a top, a shelf, a valance under the top across the front, a 3 mm back."""
+    zt = 750.0 - top_t
+    x0, y0 = W / 2 - overhang, D / 2 - overhang  # the outer faces of the legs
+    parts = [box("tabletop", "tabletop", (-W / 2, -D / 2, zt), (W / 2, D / 2, zt + top_t))]
+    xm = x0 - ped_w  # the middle legs' inner (right) face
+    for tag, (ylo, yhi) in (("front", (-y0, -y0 + leg)), ("back", (y0 - leg, y0))):
+        lg = box("leg", f"leg-{tag}-left", (-x0, ylo, 0), (-x0 + leg, yhi, zt))
+        parts += [lg, mirror_x(lg, f"leg-{tag}-right"),
+                  box("leg", f"leg-{tag}-middle", (xm - leg, ylo, 0), (xm, yhi, zt))]
+    yi = y0 - leg  # the legs' inner faces front and back
+    xl = -x0 + leg / 2  # the left pair's centre line; the panels on the others' centre lines
+    parts += [box("apron", "apron-left", (xl - T / 2, -yi, zt - apron_h), (xl + T / 2, yi, zt)),
+              box("stretcher", "stretcher-left", (xl - T / 2, -yi, base), (xl + T / 2, yi, base + rail_h)),
+              box("apron", "apron-front", (-x0 + leg, -y0, zt - apron_h), (xm - leg, -y0 + T, zt)),
+              box("apron", "apron-back", (-x0 + leg, y0 - T, zt - apron_h), (xm - leg, y0, zt))]
+    xa, xb = xm - leg / 2, x0 - leg / 2  # the pedestal's panels' centre lines
+    parts += [box("case-side", "panel-middle", (xa - T / 2, -yi, base), (xa + T / 2, yi, zt)),
+              box("case-side", "panel-right", (xb - T / 2, -yi, base), (xb + T / 2, yi, zt)),
+              box("shelf", "pedestal-shelf", (xa + T / 2, -yi + T, base), (xb - T / 2, yi, base + T)),
+              box("back", "pedestal-back", (xm, yi, base), (x0 - leg, yi + T, zt)),
+              box("drawer", "drawer", (xa + T / 2, -yi, base), (xb - T / 2, -yi + T, zt))]
+    zh = zt + top_t  # the hutch stands on the top
+    y1 = D / 2 - back_t  # the hutch's back plane; the back behind it
+    yh = y1 - hutch_d
+    xi = W / 2 - T
+    side = box("hutch-side", "hutch-side-left", (-W / 2, yh, zh), (-xi, y1, H))
+    parts += [side, mirror_x(side, "hutch-side-right"),
+              box("hutch-top", "hutch-top", (-xi, yh, H - T), (xi, y1, H)),
+              box("hutch-shelf", "hutch-shelf", (-xi, yh, shelf_z), (xi, y1, shelf_z + T)),
+              box("apron", "valance", (-xi, yh, H - T - valance_h), (xi, yh + T, H - T)),
+              box("hutch-back", "hutch-back", (-W / 2, y1, zh), (W / 2, D / 2, H))]
+    return Model(
+        "desk-legs-pedestal", "table",
+        "leg-and-panel desk on six legs with a pedestal between panelled leg pairs and a "
+        "hutch with a valance",
+        ("1400 x 650 x 750 desk: HEMNES desk 155x65 cm made 1400 wide, height 750 "
+         "(ikea_products.csv)",
+         "legs 50 x 50, 18 mm panels and aprons, tabletop >= 25 mm (rules.md section 6); the "
+         "450 mm pedestal, 100 mm base, 60 mm valance and 297 mm hutch depth are tool "
+         "choices (rules.md section 7: pedestals and bookcase depths)"),
+        up="z", front="-y", offset=(0.0, 0.0, 0.0), parts=tuple(parts))
+
+
 def wardrobe(W=1000.0, D=580.0, H=2010.0, T=18.0, base=60.0, back_t=3.0, shelf_gap=280.0,
              rail_d=30.0, rail_drop=60.0, gap=3.0, handle_l=196.0, handle_w=12.0,
              handle_d=30.0) -> Model:
@@ -556,7 +608,7 @@ def wardrobe(W=1000.0, D=580.0, H=2010.0, T=18.0, base=60.0, back_t=3.0, shelf_g
 def models() -> list[Model]:
     return [alve(), billy(), cabinet_wheels(), table_4legs(), trestle_table(), desk_panels(),
             wardrobe(), desk_pedestal(), bookcase_niche(), room_divider(), desk_hutch(),
-            desk_hutch_doors(), desk_pedestal_hutch()]
+            desk_hutch_doors(), desk_pedestal_hutch(), desk_legs_pedestal()]
 
 
 # ---------------------------------------------------------------------------- frames

@@ -13,7 +13,7 @@ from conftest import EXAMPLES, example_generator
 
 NAMES = ["alve", "billy", "cabinet-wheels", "table-4legs", "trestle-table", "desk-panels", "wardrobe",
          "desk-pedestal", "bookcase-niche", "room-divider", "desk-hutch", "desk-hutch-doors",
-         "desk-pedestal-hutch"]
+         "desk-pedestal-hutch", "desk-legs-pedestal"]
 ROLES = {
     "cabinet": {"side": "v", "top": "ht", "bottom": "hb", "shelf": "ha", "fixed-shelf": "ha",
                 "divider": "v",

@@ -18,7 +18,7 @@ from flatpack.verify import check
 
 PARSING_EXAMPLES = ["alve", "billy", "cabinet-wheels", "desk-panels", "table-4legs", "trestle-table",
                     "wardrobe", "desk-pedestal", "bookcase-niche", "room-divider", "desk-hutch",
-                    "desk-hutch-doors", "desk-pedestal-hutch"]
+                    "desk-hutch-doors", "desk-pedestal-hutch", "desk-legs-pedestal"]
 
 
 def _match(kit, truth):
@@ -66,7 +66,15 @@ def _snap(thickness, material_kind, config):
     return min(same, key=lambda t: (abs(t - thickness), t))
 
 
-@pytest.mark.parametrize("name", PARSING_EXAMPLES)
+# the lexer reads desk-legs-pedestal's back (18 mm, framed between the 50 mm back legs, its
+# lower end beside the shelf's back edge) as 53 mm thick and grows the shelf into it, so the
+# fit ends the shelf at the legs (400 wide, not 432): known, and strict, so a fix shows
+DIMENSION_EXAMPLES = [pytest.param(n, marks=pytest.mark.xfail(
+    strict=True, reason="lexer: a back framed between legs beside a shelf's edge"))
+    if n == "desk-legs-pedestal" else n for n in PARSING_EXAMPLES]
+
+
+@pytest.mark.parametrize("name", DIMENSION_EXAMPLES)
 def test_example_dimensions_match_the_truth(name):
     from flatpack.kit import build_kit
     from flatpack.pipeline import AnalysisOptions
@@ -760,12 +768,34 @@ def test_a_cabinet_on_short_feet_stands_on_legs_screwed_on_where_bolts_would_mee
     assert sum("screwed on with a mounting plate" in d.message for d in kit.diagnostics) == 4
 
 
-def test_a_cabinet_on_short_legs_that_also_parses_as_a_table_is_made_as_a_cabinet(tmp_path):
-    # by its proportions a kitchen base is nearer a table; as a table its drawer and door
-    # hang under the carcass's top, joined to nothing.  The next type that parsed is made
+def test_a_cabinet_on_short_legs_is_made_as_a_cabinet(tmp_path):
+    # by its proportions a kitchen base is nearer a table; it parsed as one while its sides
+    # could be spindles standing on its bottom.  A spindle stands under the top, not beside
+    # it, so the table reading fails and the cabinet is made at once
     analysis, kit = _kit_of(tmp_path, _kitchen_base(), "kitchen-base")
     assert analysis.parse.furniture_type == "cabinet"
-    assert [d.code for d in kit.diagnostics].count("I140") == 1
+    assert "I140" not in [d.code for d in kit.diagnostics]
+
+
+def test_when_the_nearest_type_would_not_go_together_the_next_that_parsed_is_made(monkeypatch):
+    # alve parses as a cabinet and, second, as a table.  Were the cabinet's parts not to go
+    # together (verify reports them apart), the table reading is made, and the kit says why
+    import flatpack.verify as verify
+    from flatpack.kit import build_kit
+    from flatpack.pipeline import AnalysisOptions
+    real = verify.check
+
+    def check(kit):
+        report = real(kit)
+        if not any(p.name == "tabletop" for p in kit.parts):  # the cabinet reading
+            report = dict(report, ok=False, islands=[kit.parts[0].id])
+        return report
+    monkeypatch.setattr(verify, "check", check)
+    analysis, kit = build_kit(str(EXAMPLES / "alve.obj"), AnalysisOptions(units="mm"),
+                              load_config(None), nest_parts=False)
+    assert analysis.parse.furniture_type == "table"
+    notes = [d for d in kit.diagnostics if d.code == "I140"]
+    assert len(notes) == 1 and "parts joined to nothing" in notes[0].message
 
 
 def test_a_closed_wall_cabinet_first_laid_on_its_side_is_made_standing(tmp_path):

@@ -40,6 +40,7 @@ PREDICATES = {
     "spans": (3, ("axis",)), "between": (3, ("axis",)), "within": (2, ("axis",)),
     "overlaps": (2, ("axis",)), "level": (2, ("axis",)), "smaller": (2, ("axis",)),
     "on_floor": (1, ()), "off_floor": (1, ()), "at_back": (2, ()), "at_front": (2, ()),
+    "in_back": (1, ()), "in_front": (1, ()),
     "covers": (2, ("plane",)), "bounded": (1, ("symbol", "axis")), "enclosed": (1, ("symbol",)),
     "has_neighbour": (1, ("symbol", "side")), "no_neighbour": (1, ("symbol", "side")),
     "mirror": (2, ("axis",)), "long": (1, ("axis",)), "centred": (1, ("axis",)),
@@ -48,7 +49,7 @@ PREDICATES = {
     "sticks_out": (1, ("side",)), "nearest": (2, ("side",)), "settled": (1, ("side",)),
     "nearest_not": (1, ("symbol", "side")), "nearest_free": (1, ("symbol", "side")),
     "touches": (2, ()), "reaches": (3, ()), "bridges": (1, ("symbol",)), "rail": (1, ()), "strip": (1, ()),
-    "under": (1, ("symbol",)), "hangs_from": (1, ("symbol",)), "stands_on": (1, ("symbol",)), "shallower": (1, ("symbol",)),
+    "under": (1, ("symbol",)), "over": (1, ("symbol",)), "not_over": (1, ("symbol",)), "hangs_from": (1, ("symbol",)), "stands_on": (1, ("symbol",)), "shallower": (1, ("symbol",)),
     "holds": (3, ("symbol",)), "holds_none": (2, ("symbol",)),
     "carried_end": (2, ("side",)), "proud": (2, ()), "as_deep": (2, ()),
 }

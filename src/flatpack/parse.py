@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -326,6 +326,8 @@ GEOMETRIC = {
     "low": lambda g, a, lit: a[0].hi[2] <= g.lo[2] + 0.25 * g.size[2],
     "at_back": lambda g, a, lit: g.at_back(a[0], a[1]),
     "at_front": lambda g, a, lit: g.at_front(a[0], a[1]),
+    "in_back": lambda g, a, lit: a[0].c[1] > g.centre[1],
+    "in_front": lambda g, a, lit: a[0].c[1] < g.centre[1],
     "covers": lambda g, a, lit: g.covers(a[0], a[1], lit[0]),
     "mirror": lambda g, a, lit: g.mirror(a[0], a[1], AX[lit[0]]),
 }
@@ -392,6 +394,7 @@ class Tracer:
         # has looked at the nodes)
         self.fits: dict | None = None
         self.position_needs: dict = {}
+        self.position_live: dict = {}
         self.attached: dict = {}  # trim primitive id -> host primitive id
         self.stable_leaf: set = set()
         self._witness: dict = {}  # leaf-only primitive id -> (rule, a match that took it)
@@ -634,10 +637,10 @@ class Tracer:
         self._index_consumers()
 
     # -- fail fast: a primitive no rule can ever take
-    STATIC_UNARY = ("on_floor", "off_floor", "near_top", "tall", "upright", "elongated", "long",
+    STATIC_UNARY = ("on_floor", "off_floor", "in_front", "in_back", "near_top", "tall", "upright", "elongated", "long",
                     "centred", "low", "rail", "strip")
     # about the node and its neighbours' kinds: true on the primitives as they are, or never
-    NEIGHBOUR_UNARY = ("shallower",)
+    NEIGHBOUR_UNARY = ("shallower", "over")
 
     def untakeable(self, nodes) -> list:
         """Primitives that no position of any rule accepts: wrong kind, or a relation of
@@ -645,6 +648,7 @@ class Tracer:
         No derivation can exist while one is left; the search is not started."""
         positions = []
         self.position_needs = {}
+        self.position_live = {}
         st0 = State(nodes)
         for r in self.all_rules:
             for name, sym in r.rhs:
@@ -659,6 +663,11 @@ class Tracer:
                     if other is not None and r.symbol(other) not in self.nonterminals:
                         needs.append(r.symbol(other))
                 self.position_needs[(r.id, name)] = needs
+                # what the state round the node must still give it (a neighbour of a
+                # kind, a top above): once false, false for good
+                self.position_live[(r.id, name)] = [
+                    x for x in r.relations if x.nodes == (name,) and x.name in self.PER_NODE
+                    and x.name in self.MONOTONE]
         out = []
         self.positions = {}
         syms = {sym for _, sym, _, _ in positions}
@@ -836,7 +845,7 @@ class Tracer:
 
     # relations about one node and the state round it (its neighbours, the nodes above
     # it), not about the rest of a match: true or false once per state
-    PER_NODE = frozenset(("bridges", "stands_on", "shallower", "under", "has_neighbour",
+    PER_NODE = frozenset(("bridges", "stands_on", "shallower", "under", "over", "not_over", "has_neighbour",
                           "no_neighbour", "flanked", "unflanked", "hangs_from"))
 
     def relation(self, r, assign, st) -> bool:
@@ -923,14 +932,19 @@ class Tracer:
             return any(sym_ok(n) and g.below(node, n)
                        and node.hi[2] - node.lo[2] <= (n.hi[2] - g.lo[2]) / 3
                        for n in self.neighbours(st, node))
-        if name == "under":
+        if name == "not_over":
+            return not self._relation(replace(r, name="over"), assign, st)
+        if name in ("under", "over"):
             node = a[0]
             sym_ok = self._sym_test(lit[0])
-            # lower, reaching no higher than its upper face, and overlapping it across x
-            # and across y or meeting it there (a drawer front flush in front of the
-            # top's edge, covering it, is under the top)
-            return any(n.nid != node.nid and sym_ok(n) and n.c[2] > node.c[2]
-                       and node.hi[2] <= n.hi[2] + g.tol
+            # under: lower, reaching no higher than its upper face, and overlapping it
+            # across x and across y or meeting it there (a drawer front flush in front of
+            # the top's edge, covering it, is under the top); over: the same upside down
+            # (a hutch's door stands over the desk top, a pedestal's front under it)
+            up = name == "over"
+            return any(n.nid != node.nid and sym_ok(n)
+                       and (n.c[2] < node.c[2] if up else n.c[2] > node.c[2])
+                       and (node.lo[2] >= n.lo[2] - g.tol if up else node.hi[2] <= n.hi[2] + g.tol)
                        and g.overlaps(node, n, 0)
                        and (g.overlaps(node, n, 1) or max(node.lo[1], n.lo[1])
                             - min(node.hi[1], n.hi[1]) <= g.tol)
@@ -1184,16 +1198,19 @@ class Tracer:
                     continue
             if len(r.rhs) == 1 and not self.alive(st, x, r.lhs):
                 continue
+            if not all(self.relation(u, {name: x}, st) for u in self.position_live[(r.id, name)]):
+                continue
             return True
         return False
 
     # relations whose truth for a match of primitives can only be lost, never gained, as
     # other nodes are reduced (a neighbour's roles are among the roles its kind allowed)
     MONOTONE = {"below", "above", "left_of", "right_of", "front_of", "behind", "spans",
-                "between", "within", "overlaps", "level", "smaller", "as_deep", "proud", "mirror", "at_back",
+                "between", "within", "overlaps", "level", "smaller", "as_deep", "proud", "mirror", "at_back", "in_back", "in_front",
                 "at_front", "covers", "precedes", "touches", "reaches", "on_floor",
                 "off_floor", "near_top", "tall", "upright", "elongated", "long", "centred", "low",
-                "rail", "strip", "has_neighbour", "bounded", "enclosed", "bridges", "under", "stands_on", "shallower", "hangs_from"}
+                "rail", "strip", "has_neighbour", "bounded", "enclosed", "bridges", "under", "over",
+                "stands_on", "shallower", "hangs_from"}
 
     def _leaf_only(self):
         """Primitives that only rules of terminals (leaf rules) can take.  Such a rule's
