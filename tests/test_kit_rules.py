@@ -383,6 +383,32 @@ def test_a_door_with_its_handle_in_the_middle_is_hinged_on_a_wall_it_touches(tmp
     assert check(kit)["ok"]
 
 
+def test_the_inner_door_of_a_pair_beside_a_divider_hangs_on_the_divider(tmp_path):
+    # a 1200 wide cabinet, a divider in the middle and four push-to-open doors in a row, 10
+    # mm apart (so that the voxels keep them apart): the inner two stand over the divider's
+    # edge, beside the outer ones.  Only the divider has anything to screw their hinges to
+    import trimesh
+
+    from flatpack.kit import build_kit
+    from flatpack.pipeline import AnalysisOptions
+    W, D, H, T = 1200.0, 350.0, 700.0, 18.0
+    boxes = carcass_boxes(W, D, H, dividers=(0.0,))
+    y0 = -D / 2
+    for a, b in ((-W / 2 + 1.5, -305.0), (-295.0, -5.0), (5.0, 295.0), (305.0, W / 2 - 1.5)):
+        boxes.append(((a, y0 - T, 0.0), (b, y0, H)))
+    mesh = trimesh.util.concatenate([trimesh.creation.box(bounds=np.array(b, float)) for b in boxes])
+    path = tmp_path / "four-doors.obj"
+    mesh.export(path)
+    # with no handles the front is told by the user: the back is as plain as the doors
+    options = AnalysisOptions(furniture_type="cabinet", units="mm", up="z", front="-y")
+    _, kit = build_kit(str(path), options, load_config(None), nest_parts=False)
+    doors = [p for p in kit.parts if p.role == "fdoor"]
+    assert len(doors) == 4
+    for d in doors:
+        assert any(c.type.startswith("hinge") and d.id in c.parts for c in kit.connectors), d.label
+    assert check(kit)["ok"]
+
+
 @pytest.mark.parametrize("name", ["alve", "wardrobe", "desk-pedestal"])
 def test_fronts_go_on_after_the_carcass_its_shelves_and_back(example_kits, name):
     # the derivation may reach the doors before a shelf, a rail or the back; a workshop

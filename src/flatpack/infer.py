@@ -366,6 +366,17 @@ def classify_fronts(drafts: list[Draft], diags: list, tol: float = 0.0) -> None:
             continue
         neighbours = [o for o in doors if o is not d and abs(o.lo[2] - d.lo[2]) < 0.1 * d.size[2]
                       and (abs(o.lo[0] - d.hi[0]) < 10 or abs(o.hi[0] - d.lo[0]) < 10)]
+        # a door with a wall by one edge only (the inner one of a pair beside a divider,
+        # between it and the other door) hangs on that wall: nothing else takes its hinges
+        quarter = 0.25 * float(d.size[0])
+        walls = [w for w in drafts if w.name in WALLS + ("leg",) and _touch(w, d, tol)
+                 and d.lo[2] < w.centre[2] < d.hi[2]]
+        sides = {"left" if w.centre[0] <= d.lo[0] + quarter else "right" for w in walls
+                 if not d.lo[0] + quarter < w.centre[0] < d.hi[0] - quarter}
+        if len(sides) == 1:
+            d.hinge = sides.pop()
+            d.evidence.append(f"hinged {d.hinge}: the only edge by a wall")
+            continue
         if neighbours:
             o = neighbours[0]
             d.hinge = "left" if d.centre[0] < o.centre[0] else "right"
@@ -1382,7 +1393,15 @@ WALLS = ("side", "divider", "hutch-side", "hutch-divider", "case-side")
 def _hang_as_door(front: Draft, diags: list, code: str, why: str) -> None:
     """A front read as a drawer's with no drawer box behind it (a hutch's cell shallower
     than the shortest slide) is hung as a door on the wall beside it, as a flap over the
-    cell is: a front joined to nothing would leave no kit."""
+    cell is: a front joined to nothing would leave no kit.  One too low for two hinges
+    HINGE_END_MM from its ends (a strip of moulding read as a front) is fixed where it
+    is, a trim of the parts behind it."""
+    if float(front.size[2]) < 2 * HINGE_END_MM:
+        front.name, front.role = PARSE_TRIM, PARSE_TRIM
+        front.evidence.append(f"{why}; {front.size[2]:.0f} mm high, too low for two hinges "
+                              f"{HINGE_END_MM:.0f} mm from its ends: fixed as a trim")
+        _diag(diags, code, f"{why}; too low to hang, fixed as a trim", [front.key])
+        return
     front.name, front.role = "door", "fdoor"
     front.evidence.append(f"{why}: hung as a door")
     _diag(diags, code, f"{why}; hung as a door", [front.key])
@@ -1600,6 +1619,24 @@ def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
             box_side = sl if qual == "left" else sr
             joints.append(Joint(d.key, box_side.key, 0, -1 if qual == "left" else 1, "slide"))
         front.evidence.append(f"drawer box of {len(made)} parts generated behind it")
+    _drop_buried_trims(drafts, joints, diags)
+
+
+def _drop_buried_trims(drafts: list[Draft], joints: list[Joint], diags: list) -> None:
+    """A trim lying half inside another part's box once the parts are fitted (a sliver
+    drawn twice, one copy over the other; a strip drawn on a front, pushed into the leg
+    beside it) is that part's material already, as before the fit: it goes, with its
+    joints."""
+    for d in [x for x in drafts if x.name == PARSE_TRIM and x.role == PARSE_TRIM]:
+        vol = float(np.prod(d.size))
+        host = next((e for e in drafts if e is not d and vol > 0
+                     and _box_overlap(d, e) >= 0.5 * vol), None)
+        if host is None:
+            continue
+        drafts.remove(d)
+        joints[:] = [j for j in joints if d.key not in (j.a, j.b)]
+        _diag(diags, "I131", f"{d.key} (a small piece {_box_overlap(d, host) / vol:.0%} inside "
+                             f"{host.key}) is part of {host.key} ({host.name})", [d.key, host.key])
 
 
 # parts that may be made in pieces anywhere (at a carrier where one is near): the back

@@ -28,6 +28,10 @@ from .config import Config
 from .constants import TOL
 from .errors import InputError
 from .infer import EDGE_MM, FROM_FRONT, WALLS, Draft, SizedKit, carcass_back, rule_for
+
+# what a door's hinge plates screw to: a wall, or a leg beside a bay framed between legs
+# (a leg-and-panel desk's pedestal door hangs on the leg: psb m770)
+HINGE_WALLS = WALLS + ("leg",)
 from .kitmodel import (
     FACE_AXIS,
     PLATE_SCREW,
@@ -647,9 +651,9 @@ class Joiner:
             self.parts[j.a].supply, self.parts[j.b].supply))
         for j in joints:
             a, b = self.parts[j.a], self.parts[j.b]
-            if b.name == "door" and a.name in WALLS:
+            if b.name == "door" and a.name in HINGE_WALLS:
                 a, b = b, a  # the parse may say the wall runs past the door's edge
-            if a.name == "door" and b.name in WALLS:
+            if a.name == "door" and b.name in HINGE_WALLS:
                 if a.key in done_hinges or not self._hinge_wall(a, b):
                     continue
                 done_hinges.add(a.key)

@@ -1328,6 +1328,7 @@ class Tracer:
 # ---------------------------------------------------------------- results
 
 TRIM = "trim"  # the part name and role of an attached piece
+FRONTS = ("door", "drawer")  # the part names of fronts, which carry handles
 THIN_FILL = 0.25  # a block filling less of its box is a curved or diagonal piece
 
 
@@ -1397,10 +1398,18 @@ def _result(grammar: Grammar, graph: PrimitiveGraph, trail: list[Applied], geo: 
             va = prims.by_id(a).voxels
             vb = prims.by_id(b).voxels
             joints[(a, b) if (va, a) < (vb, b) else (b, a)] = "size"
-    # attached pieces: part of their host, fixed to it, added in the host's step
+    # attached pieces: part of their host, fixed to it, added in the host's step.  A piece
+    # the lexer took for a handle, on a door or drawer, is its handle: a front drawn over a
+    # stack of drawers carries one for each (psb m770), and the hinge side and the door or
+    # drawer rule read them
+    handle = next(((r.symbol(n), lab) for r in grammar.rules for n, lab in r.labels.items()
+                   if lab == "handle"), None)
     for t, h in sorted((attached or {}).items()):
-        res.roles[t] = TRIM
-        res.labels[t] = TRIM
+        if handle and prims.by_id(t).kind == "handle" and res.labels.get(h) in FRONTS:
+            res.roles[t], res.labels[t] = handle
+        else:
+            res.roles[t] = TRIM
+            res.labels[t] = TRIM
         joints[(t, h)] = "attachment"
     res.joints = sorted([a, b, s] for (a, b), s in joints.items()
                         if isinstance(a, int) and isinstance(b, int))
@@ -1461,6 +1470,14 @@ def assembly_steps(trail: list[Applied], grammar: Grammar, keys: dict) -> list[l
         if added:
             steps.append(added)
     return steps
+
+
+def _under_middle(p, h) -> bool:
+    """Does h's box reach under the middle of p across the two axes p stands off it
+    along neither (a handle's middle over a door's face)?"""
+    c = [(a + b) / 2 for a, b in zip(p.lo, p.hi)]
+    inside = [h.lo[k] <= c[k] <= h.hi[k] for k in range(3)]
+    return sum(inside) >= 2
 
 
 def _continues(p, h) -> bool:
@@ -1627,7 +1644,10 @@ def attachments(graph: PrimitiveGraph, candidates=None, share: float = 0.2,
         # the part it carries on goes first: a piece as wide and as long as a neighbour,
         # lying against its end or edge, is that part's edge strip (the rounded front
         # edge of a desk side), whatever larger part it also touches
-        host = max(hosts, key=lambda q: (_continues(by_id[pid], by_id[q]), size[q], -q))
+        # a handle on the meeting edges of two doors belongs to the one under its middle
+        host = max(hosts, key=lambda q: (_continues(by_id[pid], by_id[q]),
+                                         by_id[pid].kind == "handle" and _under_middle(by_id[pid], by_id[q]),
+                                         size[q], -q))
         if not small(pid, host):
             continue
         # a part it touches that is not small beside it holds it as much as the host
