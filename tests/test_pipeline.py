@@ -392,6 +392,38 @@ def test_a_cut_piece_keeps_its_share_of_the_voxels():
     assert (a.id, b.id) == (divider.id, 9)
 
 
+def test_a_handle_over_two_doors_meeting_edges_is_the_door_under_its_middle():
+    # psb m770: a handle reaches a voxel past its door's edge onto the next, larger door;
+    # it belongs to the door it mostly sits on, not to the larger
+    from boxes import graph_from_boxes
+    from flatpack.parse import attachments
+    g = graph_from_boxes([("f", (0, 3, 0), (30, 5, 60)), ("f", (31, 3, 0), (60, 5, 70)),
+                          ("handle", (26, 0, 30), (31, 3, 34))]).main
+    assert attachments(g) == {3: 1}
+
+
+def test_a_trim_buried_in_another_part_after_the_fit_goes():
+    # a sliver drawn twice, one copy inside the other, and a strip pushed into a leg: each
+    # is the other part's material; a trim beside a part stays
+    from flatpack.infer import Draft, Joint, _drop_buried_trims
+
+    def draft(key, name, lo, hi):
+        return Draft(key=key, name=name, role=name, lo=np.array(lo, float), hi=np.array(hi, float))
+    leg = draft("p1", "leg", (0, 0, 0), (50, 50, 700))
+    outer = draft("p2", "trim", (100, 0, 600), (220, 18, 620))
+    inner = draft("p3", "trim", (100, 0, 600), (160, 18, 620))
+    strip = draft("p4", "trim", (0, -15, 300), (49, 0, 315))  # before the leg: stays
+    pushed = draft("p5", "trim", (0, 0, 400), (49, 15, 415))  # inside the leg
+    drafts = [leg, outer, inner, strip, pushed]
+    joints = [Joint("p3", "p2", 0, 1, "attachment"), Joint("p5", "p1", 1, 1, "attachment"),
+              Joint("p4", "p1", 1, -1, "attachment")]
+    diags: list = []
+    _drop_buried_trims(drafts, joints, diags)
+    assert [d.key for d in drafts] == ["p1", "p2", "p4"]
+    assert [(j.a, j.b) for j in joints] == [("p4", "p1")]
+    assert [d["code"] for d in diags] == ["I131", "I131"]
+
+
 def test_a_surface_drawn_across_a_solid_part_cuts_nothing():
     # a zero-thickness band across the front of a leg (psb m770) touches it; two solid
     # parts crossing the same way are still read both ways, each cut in one reading

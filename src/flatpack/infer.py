@@ -1627,7 +1627,9 @@ def _drop_buried_trims(drafts: list[Draft], joints: list[Joint], diags: list) ->
     drawn twice, one copy over the other; a strip drawn on a front, pushed into the leg
     beside it) is that part's material already, as before the fit: it goes, with its
     joints."""
-    for d in [x for x in drafts if x.name == PARSE_TRIM and x.role == PARSE_TRIM]:
+    # the smallest first: of two copies one inside the other, the inner one goes
+    trims = [x for x in drafts if x.name == PARSE_TRIM and x.role == PARSE_TRIM]
+    for d in sorted(trims, key=lambda x: (float(np.prod(x.size)), x.key)):
         vol = float(np.prod(d.size))
         host = next((e for e in drafts if e is not d and vol > 0
                      and _box_overlap(d, e) >= 0.5 * vol), None)
