@@ -73,6 +73,19 @@ def test_a_good_grammar_loads(tmp_path):
     assert frozenset(("leg", "side")) in g.joint_none
 
 
+def test_a_grammar_is_read_once_until_its_file_changes(tmp_path):
+    # every parse asks for the grammars: the same bytes give the same grammar (and its
+    # augmented rules) without reading the TOML again; an edited file is read afresh
+    path = _write(tmp_path, GOOD)
+    g = load_grammar(path)
+    assert load_grammar(path) is g and augment(g) is augment(load_grammar(path))
+    _write(tmp_path, GOOD.replace('name = "mini"', 'name = "mini2"'))
+    assert load_grammar(path).name == "mini2"
+    _write(tmp_path, "not [toml")
+    with pytest.raises(GrammarError):
+        load_grammar(path)
+
+
 def test_every_problem_is_reported_with_its_rule_and_field(tmp_path):
     bad = GOOD.replace('contacts = ["b-l", "b-r"]', 'contacts = ["b-l", "b-x", "bl"]')
     bad = bad.replace('"left_of(l, r)"', '"left_of(l)", "wobbly(l, r)", "spans(b, l, r, q)"')

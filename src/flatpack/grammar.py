@@ -140,12 +140,25 @@ def parse_relation(text: str) -> tuple[str, list[str]] | None:
     return m.group(1), args
 
 
+# grammars read, by (path, sha256 of the file): every parse asks for them, and reading
+# and validating the TOML cost more than parsing a small model (psb m922: 30 of 45 ms)
+_LOADED: dict = {}
+_AUGMENTED: dict = {}  # id(grammar) -> (grammar, its augmented rules)
+
+
 def load_grammar(path: str | Path) -> Grammar:
     p = Path(path)
     try:
         raw = p.read_bytes()
     except OSError as exc:
         raise InputError(f"{p}: cannot read the grammar ({exc.strerror})") from None
+    key = (str(p.resolve()), hashlib.sha256(raw).hexdigest())
+    if key not in _LOADED:
+        _LOADED[key] = _load(p, raw)
+    return _LOADED[key]
+
+
+def _load(p: Path, raw: bytes) -> Grammar:
     try:
         data = tomllib.loads(raw.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
@@ -418,8 +431,15 @@ def augment(g: Grammar) -> tuple[Rule, ...]:
 
     The order is the order in which backward tracing tries them: rules whose
     right side has fewer nonterminals first, then later rules in the file first
-    (leaves before the start rule).
+    (leaves before the start rule).  Made once per grammar object (kept with it).
     """
+    got = _AUGMENTED.get(id(g))
+    if got is None or got[0] is not g:
+        got = _AUGMENTED[id(g)] = (g, _augment(g))
+    return got[1]
+
+
+def _augment(g: Grammar) -> tuple[Rule, ...]:
     empty = {}
     for r in g.rules:
         if r.is_empty:
