@@ -395,6 +395,22 @@ def desk_pedestal(W=1550.0, D=650.0, H=740.0, top_t=25.0, T=18.0, back_t=3.0, pe
         up="y", front="x", offset=(0.0, 0.0, 500.0), parts=tuple(parts))
 
 
+def open_hutch(W, D, H, zh, T, back_t, hutch_d, shelf_z, inner) -> list[Part]:
+    """A hutch standing at the back of a desk top whose upper face is at ``zh``: sides
+    flush with the top's ends, a top between them, a shelf at ``shelf_z``, the parts
+    ``inner(xi, yh, y1, zh)`` adds (xi: the sides' inner faces, yh and y1: the hutch's
+    front and back planes), and a ``back_t`` back behind, flush with the top's back edge."""
+    y1 = D / 2 - back_t  # the hutch's back plane; the back behind it
+    yh = y1 - hutch_d
+    xi = W / 2 - T
+    side = box("hutch-side", "hutch-side-left", (-W / 2, yh, zh), (-xi, y1, H))
+    return [side, mirror_x(side, "hutch-side-right"),
+            box("hutch-top", "hutch-top", (-xi, yh, H - T), (xi, y1, H)),
+            box("hutch-shelf", "hutch-shelf", (-xi, yh, shelf_z), (xi, y1, shelf_z + T)),
+            *inner(xi, yh, y1, zh),
+            box("hutch-back", "hutch-back", (-W / 2, y1, zh), (W / 2, D / 2, H))]
+
+
 def desk_hutch(W=1200.0, D=600.0, H=1400.0, top_t=25.0, overhang=20.0, leg=50.0, apron_h=80.0,
                apron_t=20.0, T=18.0, back_t=3.0, hutch_d=250.0, shelf_z=1050.0) -> Model:
     """A four-leg desk with aprons, the top ``overhang`` mm over the leg frame, and a hutch
@@ -413,16 +429,8 @@ def desk_hutch(W=1200.0, D=600.0, H=1400.0, top_t=25.0, overhang=20.0, leg=50.0,
                      (x0 - leg, y0, za[1])))
     ap = box("apron", "apron-left", (-x0, -y0 + leg, za[0]), (-x0 + apron_t, y0 - leg, za[1]))
     parts += [ap, mirror_x(ap, "apron-right")]
-    zh = zt + top_t  # the hutch stands on the top
-    y1 = D / 2 - back_t  # the hutch's back plane; the back behind it
-    yh = y1 - hutch_d
-    xi = W / 2 - T
-    side = box("hutch-side", "hutch-side-left", (-W / 2, yh, zh), (-xi, y1, H))
-    parts += [side, mirror_x(side, "hutch-side-right"),
-              box("hutch-top", "hutch-top", (-xi, yh, H - T), (xi, y1, H)),
-              box("hutch-shelf", "hutch-shelf", (-xi, yh, shelf_z), (xi, y1, shelf_z + T)),
-              box("hutch-divider", "hutch-divider", (-T / 2, yh, zh), (T / 2, y1, shelf_z)),
-              box("hutch-back", "hutch-back", (-W / 2, y1, zh), (W / 2, D / 2, H))]
+    parts += open_hutch(W, D, H, zt + top_t, T, back_t, hutch_d, shelf_z, lambda xi, yh, y1, zh: [
+        box("hutch-divider", "hutch-divider", (-T / 2, yh, zh), (T / 2, y1, shelf_z))])
     return Model(
         "desk-hutch", "table",
         "four-leg desk with aprons and a hutch on the top: sides, top, a shelf over a "
@@ -543,16 +551,8 @@ def desk_legs_pedestal(W=1400.0, D=650.0, H=1500.0, top_t=25.0, overhang=20.0, l
               box("shelf", "pedestal-shelf", (xa + T / 2, -yi + T, base), (xb - T / 2, yi, base + T)),
               box("back", "pedestal-back", (xm, yi, base), (x0 - leg, yi + T, zt)),
               box("drawer", "drawer", (xa + T / 2, -yi, base), (xb - T / 2, -yi + T, zt))]
-    zh = zt + top_t  # the hutch stands on the top
-    y1 = D / 2 - back_t  # the hutch's back plane; the back behind it
-    yh = y1 - hutch_d
-    xi = W / 2 - T
-    side = box("hutch-side", "hutch-side-left", (-W / 2, yh, zh), (-xi, y1, H))
-    parts += [side, mirror_x(side, "hutch-side-right"),
-              box("hutch-top", "hutch-top", (-xi, yh, H - T), (xi, y1, H)),
-              box("hutch-shelf", "hutch-shelf", (-xi, yh, shelf_z), (xi, y1, shelf_z + T)),
-              box("apron", "valance", (-xi, yh, H - T - valance_h), (xi, yh + T, H - T)),
-              box("hutch-back", "hutch-back", (-W / 2, y1, zh), (W / 2, D / 2, H))]
+    parts += open_hutch(W, D, H, zt + top_t, T, back_t, hutch_d, shelf_z, lambda xi, yh, y1, zh: [
+        box("apron", "valance", (-xi, yh, H - T - valance_h), (xi, yh + T, H - T))])
     return Model(
         "desk-legs-pedestal", "table",
         "leg-and-panel desk on six legs with a pedestal between panelled leg pairs and a "

@@ -428,6 +428,7 @@ def test_a_surface_drawn_across_a_solid_part_cuts_nothing():
     # a zero-thickness band across the front of a leg (psb m770) touches it; two solid
     # parts crossing the same way are still read both ways, each cut in one reading
     from dataclasses import replace
+
     from boxes import graph_from_boxes
     from flatpack.contacts import contacts
     g = graph_from_boxes([("leg", (0, 0, 0), (5, 5, 70)), ("h", (-20, 2, 60), (30, 3, 62))]).main
