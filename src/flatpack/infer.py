@@ -38,6 +38,7 @@ from .config import Config
 from .constants import HOLDER_FILL, LOOSE_FILL, TOL
 from .errors import FabricationError, InputError, ParseError
 from .groups import Groups
+from .parse import FRONTS
 from .parse import THIN_FILL as CURVED_FILL  # a block filling less of its box is curved
 from .parse import TRIM as PARSE_TRIM
 from .solve import BoxSystem
@@ -180,6 +181,13 @@ def _box_overlap(a: Draft, b: Draft) -> float:
     return float(np.prod(np.clip(np.minimum(a.hi, b.hi) - np.maximum(a.lo, b.lo), 0, None)))
 
 
+def _note_inside(diags: list, d: Draft, e: Draft) -> None:
+    """I131: the small piece d, lying inside e's box, is e's material and goes."""
+    share = _box_overlap(d, e) / float(np.prod(d.size))
+    _diag(diags, "I131", f"{d.key} (a small piece {share:.0%} inside {e.key}) is part of "
+                         f"{e.key} ({e.name})", [d.key, e.key])
+
+
 SMALL_INSIDE = 0.1  # a part this share of another's volume or less, mostly inside its box, is its
 WHOLLY = 0.9  # ... lying this share inside the box (a trim: half); a rail whose box grew half
 # into the top above it (FREDRIK's) is still a rail
@@ -230,8 +238,7 @@ def shape_curved_trims(drafts: list[Draft], analysis, tol: float, diags: list) -
         if inside:
             e = max(inside, key=lambda f: _box_overlap(d, f))
             gone.add(d.key)
-            _diag(diags, "I131", f"{d.key} (a small piece {_box_overlap(d, e) / vol:.0%} inside "
-                                 f"{e.key}) is part of {e.key} ({e.name})", [d.key, e.key])
+            _note_inside(diags, d, e)
     curved = [pid for pid, d in sorted(by_prim.items())
               if d.name == PARSE_TRIM and host_of.get(pid) in by_prim and d.key not in gone
               and by_prim[host_of[pid]].key not in gone
@@ -294,7 +301,7 @@ def _plinth_fronts(drafts: list[Draft], handles: list[Draft], tol: float, diags:
         return
     floor = min(float(d.lo[2]) for d in drafts)
     for d in drafts:
-        if d.name not in ("door", "drawer") or d.lo[2] > floor + tol:
+        if d.name not in FRONTS or d.lo[2] > floor + tol:
             continue
         if _handles_on(d, handles, tol):
             continue
@@ -316,7 +323,7 @@ def classify_fronts(drafts: list[Draft], diags: list, tol: float = 0.0) -> None:
     handles = [d for d in drafts if d.name == "handle"]
     _plinth_fronts(drafts, handles, tol, diags)
     for d in drafts:
-        if d.name not in ("door", "drawer"):
+        if d.name not in FRONTS:
             continue
         w = float(d.size[0])
         h = float(d.size[2])
@@ -369,7 +376,7 @@ def classify_fronts(drafts: list[Draft], diags: list, tol: float = 0.0) -> None:
         # a door with a wall by one edge only (the inner one of a pair beside a divider,
         # between it and the other door) hangs on that wall: nothing else takes its hinges
         quarter = 0.25 * float(d.size[0])
-        walls = [w for w in drafts if w.name in WALLS + ("leg",) and _touch(w, d, tol)
+        walls = [w for w in drafts if w.name in HINGE_WALLS and _touch(w, d, tol)
                  and d.lo[2] < w.centre[2] < d.hi[2]]
         sides = {"left" if w.centre[0] <= d.lo[0] + quarter else "right" for w in walls
                  if not d.lo[0] + quarter < w.centre[0] < d.hi[0] - quarter}
@@ -1146,7 +1153,7 @@ def fit(drafts: list[Draft], joints: list[Joint], pitch: float, diags: list,
                 # trust the face on the outside of the piece; a surface-only panel is a
                 # plane the parts behind it end at, so its thickness grows outwards
                 outer_high = abs(d.hi[t] - hi_all[t]) < abs(d.lo[t] - lo_all[t])
-                if d.name in ("door", "drawer") and t == 1:
+                if d.name in FRONTS and t == 1:
                     outer_high = False  # a front faces the front (a hutch's doors stand
                     # behind the middle of the desk's depth)
                 elif abs(d.hi[t] - hi_all[t]) > tol and abs(d.lo[t] - lo_all[t]) > tol:
@@ -1388,6 +1395,9 @@ SLIDE_STEP_MM = 50.8  # hardware.csv: slides come in 2 in steps, 254-711 mm
 
 # the upright panels a door hangs on and a drawer runs between
 WALLS = ("side", "divider", "hutch-side", "hutch-divider", "case-side")
+# what a door's hinge plates screw to: a wall, or a leg beside a bay framed between legs
+# (a leg-and-panel desk's pedestal door hangs on the leg: psb m770)
+HINGE_WALLS = WALLS + ("leg",)
 
 
 def _hang_as_door(front: Draft, diags: list, code: str, why: str) -> None:
@@ -1619,7 +1629,6 @@ def add_drawer_boxes(drafts: list[Draft], config: Config, joints: list[Joint],
             box_side = sl if qual == "left" else sr
             joints.append(Joint(d.key, box_side.key, 0, -1 if qual == "left" else 1, "slide"))
         front.evidence.append(f"drawer box of {len(made)} parts generated behind it")
-    _drop_buried_trims(drafts, joints, diags)
 
 
 def _drop_buried_trims(drafts: list[Draft], joints: list[Joint], diags: list) -> None:
@@ -1637,8 +1646,7 @@ def _drop_buried_trims(drafts: list[Draft], joints: list[Joint], diags: list) ->
             continue
         drafts.remove(d)
         joints[:] = [j for j in joints if d.key not in (j.a, j.b)]
-        _diag(diags, "I131", f"{d.key} (a small piece {_box_overlap(d, host) / vol:.0%} inside "
-                             f"{host.key}) is part of {host.key} ({host.name})", [d.key, host.key])
+        _note_inside(diags, d, host)
 
 
 # parts that may be made in pieces anywhere (at a carrier where one is near): the back
@@ -1898,6 +1906,7 @@ def infer(analysis, config: Config, material: str | None = None) -> SizedKit:
     fit_without_collapse(drafts, joints, pitch, tol, diags, exact=_exactness(analysis))
     remove_overlaps(drafts, joints, diags)
     add_drawer_boxes(drafts, config, joints, diags)
+    _drop_buried_trims(drafts, joints, diags)  # fronts too low to hang are trims by now
     split_oversize(drafts, joints, config, tol, diags)
     drop_open_joints(drafts, joints, diags)
     join_islands(drafts, joints, tol, diags)

@@ -27,7 +27,7 @@ from .catalog import CATALOG_DIR
 from .config import Config
 from .constants import TOL
 from .errors import InputError
-from .infer import EDGE_MM, FROM_FRONT, WALLS, Draft, SizedKit, carcass_back, rule_for
+from .infer import EDGE_MM, FROM_FRONT, HINGE_WALLS, Draft, SizedKit, carcass_back, rule_for
 from .kitmodel import (
     FACE_AXIS,
     PLATE_SCREW,
@@ -42,10 +42,6 @@ from .kitmodel import (
 )
 
 log = logging.getLogger(__name__)
-
-# what a door's hinge plates screw to: a wall, or a leg beside a bay framed between legs
-# (a leg-and-panel desk's pedestal door hangs on the leg: psb m770)
-HINGE_WALLS = WALLS + ("leg",)
 
 HALF_PITCH_MM = 16.0  # half the System 32 pitch (hardware.csv): clear of a 5 mm hole beside it
 

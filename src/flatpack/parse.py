@@ -1473,8 +1473,8 @@ def assembly_steps(trail: list[Applied], grammar: Grammar, keys: dict) -> list[l
 
 
 def _under_middle(p, h) -> bool:
-    """Does h's box reach under the middle of p across the two axes p stands off it
-    along neither (a handle's middle over a door's face)?"""
+    """Does h's box hold p's centre across at least two axes (a handle's middle over a
+    door's face, whichever way the door faces)?"""
     c = [(a + b) / 2 for a, b in zip(p.lo, p.hi)]
     inside = [h.lo[k] <= c[k] <= h.hi[k] for k in range(3)]
     return sum(inside) >= 2
